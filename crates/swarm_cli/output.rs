@@ -1,0 +1,203 @@
+//! Files on disk: atomic writes, output directories, the run manifest and the trajectory.
+
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use swarm_core::Pose;
+
+/// Writes `bytes` to `path` through a temporary file in the same directory, synced, then
+/// renamed, so `path` always holds either its old content or all of the new.
+pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
+    let dir = path
+        .parent()
+        .filter(|d| !d.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    let name = path.file_name().context("output path has no file name")?;
+    let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
+    let result = (|| -> std::io::Result<()> {
+        let mut file = fs::File::create(&tmp)?;
+        file.write_all(bytes)?;
+        file.sync_all()?;
+        fs::rename(&tmp, path)
+    })();
+    if let Err(err) = result {
+        let _ = fs::remove_file(&tmp);
+        return Err(err).with_context(|| format!("cannot write {}", path.display()));
+    }
+    Ok(())
+}
+
+/// True when `dir` exists and holds anything.
+pub fn is_nonempty_dir(dir: &Path) -> Result<bool> {
+    match fs::read_dir(dir) {
+        Ok(mut entries) => Ok(entries.next().is_some()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(false),
+        Err(e) => Err(e).with_context(|| format!("cannot read directory {}", dir.display())),
+    }
+}
+
+/// Makes sure `dir` can take a run's outputs: it is created if missing, an empty one is
+/// accepted, and one holding anything is refused unless `force` is set.
+pub fn prepare_dir(dir: &Path, force: bool, what: &str) -> Result<()> {
+    if dir.exists() && !dir.is_dir() {
+        bail!("{what} {} exists and is not a directory", dir.display());
+    }
+    if is_nonempty_dir(dir)? && !force {
+        bail!(
+            "{what} {} already holds results; pass --force to replace them, or choose another directory",
+            dir.display()
+        );
+    }
+    fs::create_dir_all(dir).with_context(|| format!("cannot create {what} {}", dir.display()))?;
+    Ok(())
+}
+
+/// The status of a run, as `run.json` records it.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "lowercase")]
+pub enum RunStatus {
+    /// Outputs are being written and are incomplete.
+    Running,
+    /// The run stopped early on a signal.
+    Interrupted,
+    /// Every output is complete.
+    Complete,
+}
+
+/// The run manifest, `run.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Manifest {
+    /// The version of swarm that wrote it.
+    pub swarm_version: String,
+    /// The scenario as given on the command line.
+    pub scenario_file: String,
+    /// The sha256 of `scenario.ron` in the output directory.
+    pub scenario_sha256: String,
+    /// The effective settings after overrides.
+    pub settings: Settings,
+    /// The number of agents.
+    pub agents: u64,
+    /// Where the run is.
+    pub status: RunStatus,
+    /// The last step whose outputs are complete.
+    pub step: u64,
+    /// How long things took.
+    pub timings: Timings,
+}
+
+/// The effective settings of a run.
+#[derive(Debug, Clone, Serialize)]
+pub struct Settings {
+    /// Updates to run.
+    pub steps: u64,
+    /// The seed.
+    pub seed: u64,
+    /// Threads of the compute pool actually used.
+    pub threads: usize,
+    /// Trajectory interval.
+    pub record_every: u64,
+    /// The `--set` overrides, in order.
+    pub overrides: Vec<String>,
+}
+
+/// Timings of a run.
+#[derive(Debug, Clone, Serialize, Default)]
+pub struct Timings {
+    /// Start, in seconds since the Unix epoch.
+    pub started_unix: f64,
+    /// End, in seconds since the Unix epoch, once finished.
+    pub finished_unix: Option<f64>,
+    /// Wall time so far, in seconds.
+    pub wall_seconds: f64,
+    /// Seconds spent stepping the simulation.
+    pub simulate_seconds: f64,
+    /// Updates per second of simulation time.
+    pub steps_per_second: f64,
+}
+
+impl Manifest {
+    /// Writes the manifest atomically to `dir/run.json`.
+    pub fn write(&self, dir: &Path) -> Result<()> {
+        let mut text = serde_json::to_string_pretty(self).context("cannot encode run.json")?;
+        text.push('\n');
+        write_atomic(&dir.join("run.json"), text.as_bytes())
+    }
+}
+
+/// Seconds since the Unix epoch.
+pub fn unix_now() -> f64 {
+    std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map(|d| d.as_secs_f64())
+        .unwrap_or(0.0)
+}
+
+/// The sha256 of `bytes`, as lowercase hex.
+pub fn sha256_hex(bytes: &[u8]) -> String {
+    use sha2::Digest;
+    let digest = sha2::Sha256::digest(bytes);
+    digest.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+/// The trajectory CSV, written as the run goes.
+pub struct TrajectoryWriter {
+    path: PathBuf,
+    out: BufWriter<fs::File>,
+    line: String,
+}
+
+impl TrajectoryWriter {
+    /// The header line.
+    pub const HEADER: &'static str = "step,id,x,y,theta\n";
+
+    /// Creates `path` and writes the header.
+    pub fn create(path: &Path) -> Result<Self> {
+        let file =
+            fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let mut writer = TrajectoryWriter {
+            path: path.to_path_buf(),
+            out: BufWriter::with_capacity(1 << 20, file),
+            line: String::with_capacity(128),
+        };
+        writer.write_raw(Self::HEADER.as_bytes())?;
+        Ok(writer)
+    }
+
+    fn write_raw(&mut self, bytes: &[u8]) -> Result<()> {
+        self.out
+            .write_all(bytes)
+            .with_context(|| format!("cannot write {}", self.path.display()))
+    }
+
+    /// Appends one row per agent for `step`.
+    pub fn record(&mut self, step: u64, poses: &[Pose]) -> Result<()> {
+        use std::fmt::Write as _;
+        for (id, pose) in poses.iter().enumerate() {
+            self.line.clear();
+            let _ = writeln!(
+                self.line,
+                "{step},{id},{},{},{}",
+                pose.position.x, pose.position.y, pose.heading
+            );
+            let line = std::mem::take(&mut self.line);
+            let res = self.write_raw(line.as_bytes());
+            self.line = line;
+            res?;
+        }
+        Ok(())
+    }
+
+    /// Flushes and syncs the file.
+    pub fn finish(mut self) -> Result<()> {
+        self.out
+            .flush()
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        self.out
+            .get_ref()
+            .sync_all()
+            .with_context(|| format!("cannot sync {}", self.path.display()))
+    }
+}

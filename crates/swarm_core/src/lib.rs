@@ -1,0 +1,50 @@
+//! The simulation core of swarm: Braitenberg vehicles as an ECS.
+//!
+//! Vehicles are entities with a [`Pose`], a [`KindIndex`] into the shared [`VehicleKinds`],
+//! [`SensorReadings`] and [`WheelSpeeds`]. Each tick runs the systems of [`SimSystems`] in
+//! order: sense, act, integrate, wrap. The crate does no IO; [`SimState`] is the whole
+//! dynamic state as plain data, for checkpoints and tests.
+//!
+//! | module | concept |
+//! |---|---|
+//! | `components` | per-agent data |
+//! | `resources` | world bounds, sources, vehicle kinds, clock |
+//! | `field` | source shapes and their gradients |
+//! | `sensing`, `motors`, `kinematics`, `wrap` | the systems of one tick |
+//! | `schedule` | the ordered system sets |
+//! | `sim` | the [`Simulation`] wrapper, snapshot and restore |
+
+mod components;
+mod field;
+mod kinematics;
+mod motors;
+mod parallel;
+mod resources;
+mod schedule;
+mod sensing;
+mod sim;
+mod wrap;
+
+pub use components::{
+    AgentId, GradientFollower, KindIndex, MAX_SENSORS, N_MOTORS, Pose, SensorReadings, Vehicle,
+    WheelSpeeds,
+};
+pub use field::{FieldShape, Source};
+pub use kinematics::{follow_gradient, integrate_kinematics, integrate_pose};
+pub use motors::{drive_motors, motor_drive};
+pub use parallel::{PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
+pub use resources::{
+    Connection, Response, SensorSpec, SimClock, Sources, VehicleKinds, VehicleParams, WorldBounds,
+};
+pub use schedule::{SimSystems, build_schedule};
+pub use sensing::{body_to_world, field_at, sense_light};
+pub use sim::{AgentBody, AgentState, SimConfig, SimState, Simulation};
+pub use wrap::{Boundary, apply_boundary, wrap_positions};
+
+/// The types most users need.
+pub mod prelude {
+    pub use crate::{
+        AgentBody, AgentState, Boundary, Connection, FieldShape, KindIndex, Pose, Response,
+        SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
+    };
+}

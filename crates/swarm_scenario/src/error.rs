@@ -1,0 +1,88 @@
+//! Errors of loading and validating a scenario.
+
+use std::path::PathBuf;
+
+/// Why a scenario could not be loaded.
+#[derive(Debug, thiserror::Error)]
+pub enum ScenarioError {
+    /// The file could not be read.
+    #[error("cannot read scenario {}: {source}", path.display())]
+    Io {
+        /// The file.
+        path: PathBuf,
+        /// The underlying error.
+        source: std::io::Error,
+    },
+    /// The path is a directory, a FIFO or something else that is not a regular file.
+    #[error("scenario {} is not a regular file", path.display())]
+    NotAFile {
+        /// The path.
+        path: PathBuf,
+    },
+    /// The file is larger than any scenario needs to be.
+    #[error("scenario {} is {size} bytes, more than the limit of {limit} bytes", path.display())]
+    TooLarge {
+        /// The file.
+        path: PathBuf,
+        /// Its size.
+        size: u64,
+        /// The limit.
+        limit: u64,
+    },
+    /// The file holds no scenario at all.
+    #[error("scenario {} is empty", path.display())]
+    Empty {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file is not UTF-8 text.
+    #[error("scenario {} is not UTF-8 text (invalid byte at line {line}, column {col}); is it a binary file?", path.display())]
+    NotUtf8 {
+        /// The file.
+        path: PathBuf,
+        /// The line of the first invalid byte.
+        line: usize,
+        /// The column of the first invalid byte.
+        col: usize,
+    },
+    /// The RON does not parse, or does not fit the schema.
+    #[error("{}:{line}:{col}: {message}{}", path.display(), at_field(field))]
+    Parse {
+        /// The file.
+        path: PathBuf,
+        /// The line, from 1.
+        line: usize,
+        /// The column, from 1.
+        col: usize,
+        /// The field path where the parser stopped, if known.
+        field: String,
+        /// What the parser said.
+        message: String,
+    },
+    /// A value parses but makes no sense.
+    #[error("{}: {field}: {message}", path.display())]
+    Invalid {
+        /// The file.
+        path: PathBuf,
+        /// The field path, as `--set` spells it.
+        field: String,
+        /// What is wrong.
+        message: String,
+    },
+    /// A `--set PATH=VALUE` override could not be applied.
+    #[error("--set {spec}: {message}")]
+    Override {
+        /// The override as given.
+        spec: String,
+        /// What is wrong.
+        message: String,
+    },
+}
+
+fn at_field(field: &str) -> String {
+    if field.is_empty() || field == "." {
+        String::new()
+    } else {
+        format!(" (at field `{field}`)")
+    }
+}

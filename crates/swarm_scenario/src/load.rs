@@ -1,0 +1,140 @@
+//! Reading RON text into a [`RawScenario`], with positions and field paths in every error.
+
+use std::io::Read;
+use std::path::Path;
+
+use ron::extensions::Extensions;
+
+use crate::error::ScenarioError;
+use crate::raw::RawScenario;
+
+/// The largest scenario file accepted. Populations are written as groups, so real scenarios
+/// are a few kilobytes; anything near this is refused before it is parsed.
+pub const MAX_SCENARIO_BYTES: u64 = 4 * 1024 * 1024;
+
+/// The deepest nesting the parser follows before refusing the file.
+pub const MAX_NESTING: usize = 64;
+
+fn ron_options() -> ron::Options {
+    ron::Options::default()
+        .with_default_extension(Extensions::IMPLICIT_SOME)
+        .with_recursion_limit(MAX_NESTING)
+}
+
+/// Reads a scenario file, refusing non-files and oversized files before reading them.
+pub fn read_scenario_file(path: &Path) -> Result<Vec<u8>, ScenarioError> {
+    let io = |source| ScenarioError::Io {
+        path: path.to_path_buf(),
+        source,
+    };
+    let meta = std::fs::metadata(path).map_err(io)?;
+    if !meta.is_file() {
+        return Err(ScenarioError::NotAFile {
+            path: path.to_path_buf(),
+        });
+    }
+    if meta.len() > MAX_SCENARIO_BYTES {
+        return Err(ScenarioError::TooLarge {
+            path: path.to_path_buf(),
+            size: meta.len(),
+            limit: MAX_SCENARIO_BYTES,
+        });
+    }
+    let mut bytes = Vec::new();
+    std::fs::File::open(path)
+        .map_err(io)?
+        .take(MAX_SCENARIO_BYTES + 1)
+        .read_to_end(&mut bytes)
+        .map_err(io)?;
+    if bytes.len() as u64 > MAX_SCENARIO_BYTES {
+        return Err(ScenarioError::TooLarge {
+            path: path.to_path_buf(),
+            size: bytes.len() as u64,
+            limit: MAX_SCENARIO_BYTES,
+        });
+    }
+    Ok(bytes)
+}
+
+/// Parses scenario bytes; `path` only names the source in errors.
+pub fn parse_scenario(path: &Path, bytes: &[u8]) -> Result<RawScenario, ScenarioError> {
+    let text = std::str::from_utf8(bytes).map_err(|e| {
+        let (line, col) = line_col(&bytes[..e.valid_up_to()]);
+        ScenarioError::NotUtf8 {
+            path: path.to_path_buf(),
+            line,
+            col,
+        }
+    })?;
+    if text.contains('\0') {
+        let offset = text.find('\0').unwrap_or(0);
+        let (line, col) = line_col(&bytes[..offset]);
+        return Err(ScenarioError::NotUtf8 {
+            path: path.to_path_buf(),
+            line,
+            col,
+        });
+    }
+    if is_blank(text) {
+        return Err(ScenarioError::Empty {
+            path: path.to_path_buf(),
+        });
+    }
+    let parse_error = |err: ron::error::SpannedError, field: String| ScenarioError::Parse {
+        path: path.to_path_buf(),
+        line: err.span.start.line,
+        col: err.span.start.col,
+        field,
+        message: err.code.to_string(),
+    };
+    let options = ron_options();
+    let mut de = ron::Deserializer::from_str_with_options(text, &options)
+        .map_err(|e| parse_error(e, String::new()))?;
+    let raw: RawScenario = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+        let field = e.path().to_string();
+        let spanned = de.span_error(e.into_inner());
+        parse_error(spanned, field)
+    })?;
+    de.end()
+        .map_err(|e| parse_error(de.span_error(e), String::new()))?;
+    Ok(raw)
+}
+
+/// Serializes a scenario back to RON, in the form [`parse_scenario`] reads.
+pub fn to_ron(raw: &RawScenario) -> String {
+    let config = ron::ser::PrettyConfig::new()
+        .struct_names(false)
+        .extensions(Extensions::IMPLICIT_SOME)
+        .indentor("    ".to_string());
+    // A scenario holds only plain numbers, strings and enums, which RON can always write.
+    ron::Options::default()
+        .with_default_extension(Extensions::IMPLICIT_SOME)
+        .to_string_pretty(raw, config)
+        .unwrap_or_else(|e| format!("// cannot serialize scenario: {e}\n"))
+}
+
+/// True when the text holds nothing but white space and comments.
+fn is_blank(text: &str) -> bool {
+    let mut rest = text.trim_start();
+    loop {
+        if rest.is_empty() {
+            return true;
+        }
+        if let Some(after) = rest.strip_prefix("//") {
+            rest = after.split_once('\n').map_or("", |(_, r)| r).trim_start();
+        } else if let Some(after) = rest.strip_prefix("/*") {
+            match after.split_once("*/") {
+                Some((_, r)) => rest = r.trim_start(),
+                None => return false,
+            }
+        } else {
+            return false;
+        }
+    }
+}
+
+fn line_col(prefix: &[u8]) -> (usize, usize) {
+    let line = 1 + prefix.iter().filter(|&&b| b == b'\n').count();
+    let col = 1 + prefix.iter().rev().take_while(|&&b| b != b'\n').count();
+    (line, col)
+}

@@ -1,0 +1,389 @@
+//! Validation: a [`RawScenario`] becomes a [`Scenario`] that can build a world.
+
+use std::path::Path;
+
+use glam::DVec2;
+use rand::{RngExt, SeedableRng};
+use rand_pcg::Pcg64Mcg;
+use swarm_core::{
+    AgentBody, AgentState, FieldShape, KindIndex, Pose, SimConfig, SimState, Source, Sources,
+    VehicleKinds, WorldBounds,
+};
+
+use crate::error::ScenarioError;
+use crate::kinds::{KIND_NAMES, KindPreset, preset};
+use crate::raw::{RawPoint, RawRender, RawScenario};
+
+/// The default limit on the number of vehicles in one scenario.
+pub const DEFAULT_MAX_VEHICLES: u64 = 100_000_000;
+
+/// The most steps one run may ask for.
+pub const MAX_STEPS: u64 = 1_000_000_000_000;
+
+/// The estimated memory one vehicle needs while a run is built and runs: its plain-data state
+/// while the world is built, its ECS components with their bookkeeping, and its slot in the
+/// pose buffer that outputs read.
+pub const ESTIMATED_BYTES_PER_VEHICLE: u64 =
+    (std::mem::size_of::<AgentState>() + 112 + std::mem::size_of::<Pose>()) as u64;
+
+/// Limits a scenario is checked against.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Limits {
+    /// The most vehicles allowed.
+    pub max_vehicles: u64,
+    /// Memory available to the run, in bytes, when known.
+    pub available_memory: Option<u64>,
+}
+
+impl Default for Limits {
+    fn default() -> Self {
+        Limits {
+            max_vehicles: DEFAULT_MAX_VEHICLES,
+            available_memory: None,
+        }
+    }
+}
+
+/// One entry of the scenario's vehicle list, validated.
+#[derive(Clone, Debug, PartialEq)]
+enum Placement {
+    Single(Pose),
+    Group {
+        count: u64,
+        min: DVec2,
+        max: DVec2,
+        heading: Option<f64>,
+    },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+struct Entry {
+    body: AgentBody,
+    placement: Placement,
+}
+
+/// A validated scenario, ready to build a simulation.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Scenario {
+    /// The scenario as written (after overrides).
+    pub raw: RawScenario,
+    /// The fixed part of the simulation.
+    pub config: SimConfig,
+    /// The total number of agents.
+    pub n_agents: u64,
+    entries: Vec<Entry>,
+}
+
+impl Scenario {
+    /// The number of updates to run.
+    pub fn steps(&self) -> u64 {
+        self.raw.steps
+    }
+
+    /// The seed.
+    pub fn seed(&self) -> u64 {
+        self.raw.seed
+    }
+
+    /// The render settings the scenario carries.
+    pub fn render(&self) -> RawRender {
+        self.raw.render.unwrap_or_default()
+    }
+
+    /// The initial state: single vehicles at their poses, groups placed from the seed.
+    ///
+    /// Each agent of a group draws from its own random stream, keyed by the seed and its id,
+    /// so placement does not depend on the order or threads it is computed with.
+    pub fn initial_state(&self) -> SimState {
+        let mut agents = Vec::with_capacity(self.n_agents as usize);
+        for entry in &self.entries {
+            match entry.placement {
+                Placement::Single(pose) => agents.push(AgentState::new(entry.body, pose)),
+                Placement::Group {
+                    count,
+                    min,
+                    max,
+                    heading,
+                } => {
+                    for _ in 0..count {
+                        let id = agents.len() as u64;
+                        let mut rng = agent_rng(self.raw.seed, id);
+                        let size = max - min;
+                        let x = min.x + rng.random::<f64>() * size.x;
+                        let y = min.y + rng.random::<f64>() * size.y;
+                        let theta = rng.random::<f64>() * std::f64::consts::TAU;
+                        let pose = Pose {
+                            position: DVec2::new(x, y),
+                            heading: heading.unwrap_or(theta),
+                        };
+                        agents.push(AgentState::new(entry.body, pose));
+                    }
+                }
+            }
+        }
+        SimState { step: 0, agents }
+    }
+}
+
+/// The random stream of agent `id` under `seed`.
+pub fn agent_rng(seed: u64, id: u64) -> Pcg64Mcg {
+    Pcg64Mcg::seed_from_u64(splitmix64(
+        seed ^ splitmix64(id.wrapping_add(0x5157_4152_4d00)),
+    ))
+}
+
+fn splitmix64(mut z: u64) -> u64 {
+    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
+    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
+    z ^ (z >> 31)
+}
+
+struct Checker<'a> {
+    path: &'a Path,
+}
+
+impl Checker<'_> {
+    fn err(&self, field: impl Into<String>, message: impl Into<String>) -> ScenarioError {
+        ScenarioError::Invalid {
+            path: self.path.to_path_buf(),
+            field: field.into(),
+            message: message.into(),
+        }
+    }
+
+    fn finite(&self, field: &str, value: f64) -> Result<f64, ScenarioError> {
+        if value.is_finite() {
+            Ok(value)
+        } else {
+            Err(self.err(field, format!("{value} is not a finite number")))
+        }
+    }
+
+    fn positive(&self, field: &str, value: f64) -> Result<f64, ScenarioError> {
+        self.finite(field, value)?;
+        if value > 0.0 {
+            Ok(value)
+        } else {
+            Err(self.err(field, format!("{value} must be positive")))
+        }
+    }
+
+    fn point(&self, field: &str, p: RawPoint) -> Result<DVec2, ScenarioError> {
+        Ok(DVec2::new(
+            self.finite(&format!("{field}.x"), p.x)?,
+            self.finite(&format!("{field}.y"), p.y)?,
+        ))
+    }
+}
+
+/// Validates a scenario; `path` names it in errors.
+pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenario, ScenarioError> {
+    let ck = Checker { path };
+    if raw.steps > MAX_STEPS {
+        return Err(ck.err(
+            "steps",
+            format!("{} is more than the limit of {MAX_STEPS}", raw.steps),
+        ));
+    }
+    let min = ck.point("world.min", raw.world.min)?;
+    let max = ck.point("world.max", raw.world.max)?;
+    if !(min.x < max.x && min.y < max.y) {
+        return Err(ck.err("world", "max must be greater than min in both x and y"));
+    }
+    let bounds = WorldBounds {
+        min,
+        max,
+        boundary: raw.world.boundary,
+    };
+
+    let mut sources = Vec::with_capacity(raw.sources.len());
+    for (i, src) in raw.sources.iter().enumerate() {
+        let at = format!("sources[{i}]");
+        let position = ck.point(&format!("{at}.position"), src.position)?;
+        let amplitude = ck.finite(&format!("{at}.amplitude"), src.amplitude)?;
+        match src.field {
+            FieldShape::Gaussian { sigma } => {
+                ck.positive(&format!("{at}.field.sigma"), sigma)?;
+            }
+            FieldShape::InverseSquare { core } => {
+                ck.positive(&format!("{at}.field.core"), core)?;
+            }
+        }
+        sources.push(Source {
+            position,
+            amplitude,
+            shape: src.field,
+        });
+    }
+
+    if raw.vehicles.is_empty() {
+        return Err(ck.err("vehicles", "the scenario has no vehicles"));
+    }
+    let mut kinds: Vec<swarm_core::VehicleParams> = Vec::new();
+    let mut entries = Vec::with_capacity(raw.vehicles.len());
+    let mut n_agents: u64 = 0;
+    for (i, v) in raw.vehicles.iter().enumerate() {
+        let at = format!("vehicles[{i}]");
+        let body = match preset(&v.kind) {
+            Some(KindPreset::Vehicle(params)) => {
+                let idx = match kinds.iter().position(|k| k.name == params.name) {
+                    Some(idx) => idx,
+                    None => {
+                        kinds.push(params);
+                        kinds.len() - 1
+                    }
+                };
+                AgentBody::Vehicle(KindIndex(idx as u16))
+            }
+            Some(KindPreset::Gradient(follower)) => AgentBody::Gradient(follower),
+            None => {
+                return Err(ck.err(
+                    format!("{at}.kind"),
+                    format!(
+                        "unknown kind \"{}\"; known kinds: {}",
+                        v.kind,
+                        KIND_NAMES.join(", ")
+                    ),
+                ));
+            }
+        };
+        let placement = match (v.pose, v.count) {
+            (Some(pose), None) => {
+                if v.region.is_some() || v.heading.is_some() {
+                    return Err(ck.err(
+                        &at,
+                        "region and heading apply to groups (count), not to a single pose",
+                    ));
+                }
+                let x = ck.finite(&format!("{at}.pose.x"), pose.x)?;
+                let y = ck.finite(&format!("{at}.pose.y"), pose.y)?;
+                let theta = ck.finite(&format!("{at}.pose.theta"), pose.theta)?;
+                n_agents += 1;
+                Placement::Single(Pose {
+                    position: DVec2::new(x, y),
+                    heading: theta,
+                })
+            }
+            (None, Some(count)) => {
+                if count == 0 {
+                    return Err(ck.err(format!("{at}.count"), "a group needs at least one vehicle"));
+                }
+                let (rmin, rmax) = match v.region {
+                    Some(r) => {
+                        let rmin = ck.point(&format!("{at}.region.min"), r.min)?;
+                        let rmax = ck.point(&format!("{at}.region.max"), r.max)?;
+                        if !(rmin.x <= rmax.x && rmin.y <= rmax.y) {
+                            return Err(
+                                ck.err(format!("{at}.region"), "max must not be less than min")
+                            );
+                        }
+                        (rmin, rmax)
+                    }
+                    None => (min, max),
+                };
+                let heading = match v.heading {
+                    Some(h) => Some(ck.finite(&format!("{at}.heading"), h)?),
+                    None => None,
+                };
+                n_agents = n_agents.saturating_add(count);
+                if n_agents > limits.max_vehicles {
+                    return Err(ck.err(
+                        format!("{at}.count"),
+                        format!(
+                            "{n_agents} vehicles in all is more than the limit of {}",
+                            limits.max_vehicles
+                        ),
+                    ));
+                }
+                Placement::Group {
+                    count,
+                    min: rmin,
+                    max: rmax,
+                    heading,
+                }
+            }
+            (Some(_), Some(_)) => {
+                return Err(ck.err(
+                    &at,
+                    "give either pose (one vehicle) or count (a group), not both",
+                ));
+            }
+            (None, None) => {
+                return Err(ck.err(&at, "give pose (one vehicle) or count (a group)"));
+            }
+        };
+        entries.push(Entry { body, placement });
+    }
+    if let Some(available) = limits.available_memory {
+        let estimate = n_agents.saturating_mul(ESTIMATED_BYTES_PER_VEHICLE);
+        if estimate > available {
+            return Err(ck.err(
+                "vehicles",
+                format!(
+                    "{n_agents} vehicles need an estimated {} ({ESTIMATED_BYTES_PER_VEHICLE} bytes each), \
+                     but only {} of memory is available",
+                    human_bytes(estimate),
+                    human_bytes(available)
+                ),
+            ));
+        }
+    }
+    if let Some(render) = raw.render {
+        for (name, value) in [("width", render.width), ("height", render.height)] {
+            if let Some(v) = value
+                && !(1..=8192).contains(&v)
+            {
+                return Err(ck.err(
+                    format!("render.{name}"),
+                    format!("{v} is not between 1 and 8192"),
+                ));
+            }
+        }
+        if render.frame_every == Some(0) {
+            return Err(ck.err("render.frame_every", "must be at least 1"));
+        }
+    }
+    let config = SimConfig {
+        bounds,
+        sources: Sources(sources),
+        kinds: VehicleKinds(kinds),
+    };
+    Ok(Scenario {
+        raw,
+        config,
+        n_agents,
+        entries,
+    })
+}
+
+/// Bytes in a human unit, for messages.
+pub fn human_bytes(bytes: u64) -> String {
+    const UNITS: [&str; 5] = ["B", "KiB", "MiB", "GiB", "TiB"];
+    let mut value = bytes as f64;
+    let mut unit = 0;
+    while value >= 1024.0 && unit + 1 < UNITS.len() {
+        value /= 1024.0;
+        unit += 1;
+    }
+    if unit == 0 {
+        format!("{bytes} B")
+    } else {
+        format!("{value:.1} {}", UNITS[unit])
+    }
+}
+
+/// Reads, parses, overrides and validates a scenario file.
+pub fn load(
+    path: &Path,
+    overrides: &[crate::Override],
+    limits: Limits,
+) -> Result<(Vec<u8>, Scenario), ScenarioError> {
+    let bytes = crate::load::read_scenario_file(path)?;
+    let raw = crate::load::parse_scenario(path, &bytes)?;
+    // Values are checked before overrides too, so a NaN in the file is reported as such.
+    validate(path, raw.clone(), limits)?;
+    let raw = crate::overrides::apply_overrides(&raw, overrides)?;
+    let scenario = validate(path, raw, limits)?;
+    Ok((bytes, scenario))
+}

@@ -1,0 +1,287 @@
+//! `swarm run` and `swarm validate`: outputs, settings, directories and determinism.
+
+use std::fs;
+
+use crate::util::{TempDir, read_trajectory, root, scenario, stderr, swarm, swarm_ok};
+
+fn run_json(dir: &std::path::Path) -> serde_json::Value {
+    serde_json::from_str(&fs::read_to_string(dir.join("run.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn every_scenario_is_byte_identical_with_one_and_two_threads() {
+    let mut checked = 0;
+    for entry in fs::read_dir(root().join("scenarios")).unwrap() {
+        let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "ron") {
+            continue;
+        }
+        let dir = TempDir::new("threads");
+        let mut outputs = Vec::new();
+        for threads in ["1", "2"] {
+            let out = dir.join(threads);
+            swarm_ok([
+                "run".as_ref(),
+                path.as_os_str(),
+                "--out".as_ref(),
+                out.as_os_str(),
+                "--threads".as_ref(),
+                threads.as_ref(),
+                "--record-every".as_ref(),
+                "10".as_ref(),
+                "-q".as_ref(),
+            ]);
+            assert_eq!(
+                run_json(&out)["settings"]["threads"],
+                threads.parse::<u64>().unwrap()
+            );
+            outputs.push(fs::read(out.join("trajectory.csv")).unwrap());
+        }
+        assert!(
+            outputs[0] == outputs[1],
+            "{} differs between 1 and 2 threads",
+            path.display()
+        );
+        checked += 1;
+    }
+    assert!(checked >= 5, "only {checked} scenarios found");
+}
+
+#[test]
+fn large_swarm_uses_the_parallel_path_and_still_matches_serial() {
+    // 10,000 vehicles are above the parallel threshold, so 2 threads really split the work.
+    let dir = TempDir::new("par");
+    let mut outputs = Vec::new();
+    for threads in ["1", "2"] {
+        let out = dir.join(threads);
+        swarm_ok([
+            "run",
+            scenario("swarm_100k.ron").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--threads",
+            threads,
+            "--steps",
+            "20",
+            "--record-every",
+            "20",
+            "-q",
+            "--set",
+            "vehicles[0].count=6000",
+            "--set",
+            "vehicles[1].count=4000",
+        ]);
+        outputs.push(fs::read(out.join("trajectory.csv")).unwrap());
+    }
+    assert_eq!(outputs[0], outputs[1]);
+}
+
+#[test]
+fn run_writes_manifest_copy_and_trajectory() {
+    let dir = TempDir::new("outputs");
+    let out = dir.join("out");
+    swarm_ok([
+        "run",
+        scenario("seed_2b.ron").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "-q",
+    ]);
+    let manifest = run_json(&out);
+    assert_eq!(manifest["status"], "complete");
+    assert_eq!(manifest["settings"]["steps"], 100);
+    assert_eq!(manifest["settings"]["seed"], 0);
+    assert_eq!(manifest["settings"]["record_every"], 1);
+    assert_eq!(manifest["swarm_version"], env!("CARGO_PKG_VERSION"));
+    let copy = fs::read(out.join("scenario.ron")).unwrap();
+    assert_eq!(copy, fs::read(scenario("seed_2b.ron")).unwrap());
+    let sha = manifest["scenario_sha256"].as_str().unwrap();
+    assert_eq!(sha.len(), 64);
+    let rows = read_trajectory(&out.join("trajectory.csv"));
+    assert_eq!(rows.len(), 101);
+    assert_eq!((rows[0].x, rows[0].y, rows[0].theta), (0.5, 0.5, 0.0));
+}
+
+#[test]
+fn record_every_keeps_step_zero_and_the_last_step() {
+    let dir = TempDir::new("record");
+    let out = dir.join("out");
+    swarm_ok([
+        "run",
+        scenario("seed_2b.ron").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--steps",
+        "25",
+        "--record-every",
+        "10",
+        "-q",
+    ]);
+    let steps: Vec<u64> = read_trajectory(&out.join("trajectory.csv"))
+        .iter()
+        .map(|r| r.step)
+        .collect();
+    assert_eq!(steps, vec![0, 10, 20, 25]);
+}
+
+#[test]
+fn set_overrides_a_field_and_the_copy_reproduces_the_run() {
+    let dir = TempDir::new("set");
+    let out = dir.join("out");
+    swarm_ok([
+        "run",
+        scenario("seed_2b.ron").to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--set",
+        "vehicles[0].pose.x=0.7",
+        "--set",
+        "world.boundary=Torus",
+        "--steps",
+        "30",
+        "-q",
+    ]);
+    let rows = read_trajectory(&out.join("trajectory.csv"));
+    assert_eq!(rows[0].x, 0.7);
+    assert_eq!(rows.len(), 31);
+    let manifest = run_json(&out);
+    assert_eq!(manifest["settings"]["steps"], 30);
+    assert_eq!(
+        manifest["settings"]["overrides"][0],
+        "vehicles[0].pose.x=0.7"
+    );
+    // Running the copy without overrides gives the same trajectory.
+    let again = dir.join("again");
+    swarm_ok([
+        "run",
+        out.join("scenario.ron").to_str().unwrap(),
+        "--out",
+        again.to_str().unwrap(),
+        "-q",
+    ]);
+    assert_eq!(
+        fs::read(out.join("trajectory.csv")).unwrap(),
+        fs::read(again.join("trajectory.csv")).unwrap()
+    );
+}
+
+#[test]
+fn a_directory_with_results_is_refused_without_force() {
+    let dir = TempDir::new("force");
+    let out = dir.join("out");
+    let args = |force: bool| {
+        let mut a = vec![
+            "run".to_string(),
+            scenario("seed_2b.ron").display().to_string(),
+            "--out".into(),
+            out.display().to_string(),
+            "-q".into(),
+        ];
+        if force {
+            a.push("--force".into());
+        }
+        a
+    };
+    swarm_ok(args(false));
+    let before = fs::read(out.join("trajectory.csv")).unwrap();
+    let refused = swarm(args(false));
+    assert_eq!(refused.status.code(), Some(2));
+    assert!(stderr(&refused).contains("--force"), "{}", stderr(&refused));
+    assert_eq!(
+        fs::read(out.join("trajectory.csv")).unwrap(),
+        before,
+        "nothing was touched"
+    );
+    swarm_ok(args(true));
+    // An existing empty directory is accepted.
+    let empty = dir.join("empty");
+    fs::create_dir(&empty).unwrap();
+    swarm_ok([
+        "run",
+        scenario("seed_2a.ron").to_str().unwrap(),
+        "--out",
+        empty.to_str().unwrap(),
+        "-q",
+    ]);
+}
+
+#[test]
+fn validate_accepts_every_scenario() {
+    for entry in fs::read_dir(root().join("scenarios")).unwrap() {
+        let path = entry.unwrap().path();
+        let out = swarm_ok(["validate".as_ref(), path.as_os_str()]);
+        assert!(String::from_utf8_lossy(&out.stdout).contains("ok"));
+    }
+}
+
+#[test]
+fn version_and_completions_work() {
+    let out = swarm_ok(["--version"]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains(env!("CARGO_PKG_VERSION")));
+    let out = swarm_ok(["completions", "bash"]);
+    assert!(String::from_utf8_lossy(&out.stdout).contains("swarm"));
+}
+
+/// Starts a long run, sends `signal` once the trajectory has rows past step 0, and returns
+/// the exit code and the output directory's manifest and trajectory.
+fn interrupt_with(signal: &str) -> (Option<i32>, serde_json::Value, String) {
+    use std::process::{Command, Stdio};
+    let dir = TempDir::new("signal");
+    let out = dir.join("out");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_swarm"))
+        .args([
+            "run",
+            scenario("swarm_1k.ron").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .args(["--steps", "100000000", "--record-every", "10", "-q"])
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let trajectory = out.join("trajectory.csv");
+    let deadline = std::time::Instant::now() + std::time::Duration::from_secs(60);
+    while std::fs::metadata(&trajectory).map_or(0, |m| m.len()) < 200_000 {
+        assert!(
+            std::time::Instant::now() < deadline,
+            "the run wrote nothing within 60 s"
+        );
+        std::thread::sleep(std::time::Duration::from_millis(20));
+    }
+    let status = Command::new("kill")
+        .args([signal, &child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let code = child.wait().unwrap().code();
+    (
+        code,
+        run_json(&out),
+        std::fs::read_to_string(&trajectory).unwrap(),
+    )
+}
+
+#[test]
+fn sigint_and_sigterm_stop_cleanly_with_their_exit_codes() {
+    for (signal, expected) in [("-INT", 130), ("-TERM", 143)] {
+        let (code, manifest, trajectory) = interrupt_with(signal);
+        assert_eq!(code, Some(expected), "{signal}");
+        assert_eq!(manifest["status"], "interrupted");
+        let step = manifest["step"].as_u64().unwrap();
+        assert!(step > 0 && step < 100_000_000);
+        // Every recorded step up to the stop is complete: 1,000 rows each, last line whole.
+        assert!(trajectory.ends_with('\n'));
+        let rows: Vec<&str> = trajectory.lines().skip(1).collect();
+        assert_eq!(rows.len() % 1000, 0, "{} rows", rows.len());
+        let last_step: u64 = rows
+            .last()
+            .unwrap()
+            .split(',')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap();
+        assert_eq!(last_step, step / 10 * 10);
+    }
+}

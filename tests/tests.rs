@@ -1,0 +1,9 @@
+//! Integration tests of the `swarm` package.
+//!
+//! Each module is one area; `util` runs the binary in temporary directories.
+
+mod bad_input;
+mod behaviour;
+mod cli;
+mod seed;
+mod util;
