@@ -35,13 +35,26 @@ fn every_scenario_is_byte_identical_with_one_and_two_threads() {
                 run_json(&out)["settings"]["threads"],
                 threads.parse::<u64>().unwrap()
             );
-            outputs.push(fs::read(out.join("trajectory.csv")).unwrap());
+            let mut bytes = vec![fs::read(out.join("trajectory.csv")).unwrap()];
+            // Scenarios with a render section write frames by default; they must match too.
+            if let Ok(entries) = fs::read_dir(out.join("frames")) {
+                let mut names: Vec<_> = entries.map(|e| e.unwrap().file_name()).collect();
+                names.sort();
+                for name in names {
+                    bytes.push(name.to_string_lossy().as_bytes().to_vec());
+                    bytes.push(fs::read(out.join("frames").join(name)).unwrap());
+                }
+            }
+            outputs.push(bytes);
         }
         assert!(
             outputs[0] == outputs[1],
             "{} differs between 1 and 2 threads",
             path.display()
         );
+        if path.file_stem().is_some_and(|s| s == "seed_2b") {
+            assert!(outputs[0].len() > 10, "seed_2b wrote no frames");
+        }
         checked += 1;
     }
     assert!(checked >= 5, "only {checked} scenarios found");

@@ -5,5 +5,6 @@
 mod bad_input;
 mod behaviour;
 mod cli;
+mod render;
 mod seed;
 mod util;

@@ -33,6 +33,19 @@ pub enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
     },
+    /// Draw a finished run: paths over the field, x(t), y(t) and distance to the nearest source.
+    Plot {
+        /// The run directory (holding scenario.ron and trajectory.csv).
+        run_dir: PathBuf,
+        /// The image to write [default: <run DIR>/plot.png].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// Image size as WIDTHxHEIGHT.
+        #[arg(long, default_value = "1200x700", value_parser = parse_size)]
+        size: (u32, u32),
+    },
+    /// Measure speed: frames per second of a scenario run with frames.
+    Bench(crate::bench::BenchArgs),
     /// Print a shell completion script.
     Completions {
         /// The shell.
@@ -66,9 +79,51 @@ pub struct RunArgs {
     /// Replace the results of an earlier run in the output directory.
     #[arg(long)]
     pub force: bool,
+    /// Write PNG frames to this directory [default: <out>/frames when the scenario has a
+    /// `render` section].
+    #[arg(long)]
+    pub frames: Option<PathBuf>,
+    /// Write no frames, even when the scenario has a `render` section.
+    #[arg(long, conflicts_with_all = ["frames", "gif", "mp4"])]
+    pub no_frames: bool,
+    /// Write a frame every K steps (the first and the last step always).
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub frame_every: Option<u64>,
+    /// Frame size as WIDTHxHEIGHT, e.g. 512x512.
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Also write the frames as an animated GIF.
+    #[arg(long)]
+    pub gif: Option<PathBuf>,
+    /// Also write the frames as an MP4 video (needs ffmpeg on PATH).
+    #[arg(long)]
+    pub mp4: Option<PathBuf>,
     /// The most vehicles a scenario may hold.
     #[arg(long, default_value_t = swarm_scenario::DEFAULT_MAX_VEHICLES)]
     pub max_vehicles: u64,
+}
+
+/// The largest frame side in pixels.
+pub const MAX_FRAME_SIDE: u32 = 16384;
+
+/// Parses `WIDTHxHEIGHT`.
+pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
+    let (w, h) = text
+        .split_once(['x', 'X'])
+        .ok_or_else(|| format!("expected WIDTHxHEIGHT such as 512x512, got {text:?}"))?;
+    let side = |v: &str| -> Result<u32, String> {
+        let n: u32 = v
+            .trim()
+            .parse()
+            .map_err(|_| format!("{v:?} is not a whole number of pixels"))?;
+        if n == 0 || n > MAX_FRAME_SIDE {
+            return Err(format!(
+                "a side of {n} pixels is outside 1..={MAX_FRAME_SIDE}"
+            ));
+        }
+        Ok(n)
+    };
+    Ok((side(w)?, side(h)?))
 }
 
 /// Verbosity for messages on stderr.
@@ -94,6 +149,12 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run(args) => crate::run::run(&args, verbosity),
         Command::Validate { scenario, set } => crate::run::validate(&scenario, &set, verbosity),
+        Command::Plot {
+            run_dir,
+            output,
+            size,
+        } => crate::plot::plot(&run_dir, output.as_deref(), size, verbosity),
+        Command::Bench(args) => crate::bench::bench(&args, verbosity),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "swarm", &mut std::io::stdout());
             Ok(ExitCode::SUCCESS)

@@ -1,7 +1,10 @@
 //! The `swarm` command line: run, validate and inspect Braitenberg swarm scenarios.
 
+mod bench;
 mod cli;
+mod frames;
 mod output;
+mod plot;
 mod run;
 mod signals;
 

@@ -42,6 +42,13 @@ pub fn is_nonempty_dir(dir: &Path) -> Result<bool> {
 /// Makes sure `dir` can take a run's outputs: it is created if missing, an empty one is
 /// accepted, and one holding anything is refused unless `force` is set.
 pub fn prepare_dir(dir: &Path, force: bool, what: &str) -> Result<()> {
+    check_dir(dir, force, what)?;
+    fs::create_dir_all(dir).with_context(|| format!("cannot create {what} {}", dir.display()))?;
+    Ok(())
+}
+
+/// The check of `prepare_dir`, without creating anything.
+pub fn check_dir(dir: &Path, force: bool, what: &str) -> Result<()> {
     if dir.exists() && !dir.is_dir() {
         bail!("{what} {} exists and is not a directory", dir.display());
     }
@@ -51,7 +58,6 @@ pub fn prepare_dir(dir: &Path, force: bool, what: &str) -> Result<()> {
             dir.display()
         );
     }
-    fs::create_dir_all(dir).with_context(|| format!("cannot create {what} {}", dir.display()))?;
     Ok(())
 }
 
@@ -82,10 +88,28 @@ pub struct Manifest {
     pub agents: u64,
     /// Where the run is.
     pub status: RunStatus,
+    /// The frames written, if any.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub frames: Option<FramesInfo>,
     /// The last step whose outputs are complete.
     pub step: u64,
     /// How long things took.
     pub timings: Timings,
+}
+
+/// What `run.json` says about frames.
+#[derive(Debug, Clone, Serialize)]
+pub struct FramesInfo {
+    /// The frames directory.
+    pub dir: String,
+    /// A frame every this many steps.
+    pub every: u64,
+    /// Frame width in pixels.
+    pub width: u32,
+    /// Frame height in pixels.
+    pub height: u32,
+    /// Frames written so far.
+    pub count: usize,
 }
 
 /// The effective settings of a run.

@@ -10,9 +10,10 @@ use swarm_core::Simulation;
 use swarm_scenario::{Limits, Override, Scenario};
 
 use crate::cli::{RunArgs, Verbosity};
+use crate::frames::{FrameWriter, clear_old_frames};
 use crate::output::{
-    Manifest, RunStatus, Settings, Timings, TrajectoryWriter, prepare_dir, sha256_hex, unix_now,
-    write_atomic,
+    FramesInfo, Manifest, RunStatus, Settings, Timings, TrajectoryWriter, check_dir, prepare_dir,
+    sha256_hex, unix_now, write_atomic,
 };
 use crate::signals::StopSignal;
 
@@ -85,7 +86,16 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         .out
         .clone()
         .unwrap_or_else(|| default_out_dir(&args.scenario));
+    let frame_plan = crate::frames::plan(args, &scenario, &out_dir)?;
+    // Every directory is checked before anything is written.
+    check_dir(&out_dir, args.force, "output directory")?;
+    if let Some(plan) = &frame_plan {
+        check_dir(&plan.dir, args.force, "frames directory")?;
+    }
     prepare_dir(&out_dir, args.force, "output directory")?;
+    if let Some(plan) = &frame_plan {
+        clear_old_frames(&plan.dir)?;
+    }
 
     let threads = usize::from(args.threads.unwrap_or(0));
     let threads = if threads == 0 {
@@ -124,6 +134,13 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         },
         agents: scenario.n_agents,
         status: RunStatus::Running,
+        frames: frame_plan.as_ref().map(|p| FramesInfo {
+            dir: p.dir.display().to_string(),
+            every: p.every,
+            width: p.settings.width,
+            height: p.settings.height,
+            count: 0,
+        }),
         step: 0,
         timings: Timings {
             started_unix,
@@ -139,11 +156,27 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         );
     }
 
-    let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
+    let state = scenario.initial_state();
+    let bodies: Vec<_> = match frame_plan {
+        Some(_) => state.agents.iter().map(|a| a.body).collect(),
+        None => Vec::new(),
+    };
+    let mut sim = Simulation::new(scenario.config.clone(), state);
     let mut trajectory = TrajectoryWriter::create(&out_dir.join("trajectory.csv"))?;
     let mut poses = Vec::new();
     sim.poses_into(&mut poses);
     trajectory.record(0, &poses)?;
+    let mut frames = match &frame_plan {
+        Some(plan) => Some(FrameWriter::start(
+            plan,
+            &scenario.config,
+            &bodies,
+            &poses,
+            threads_used,
+        )?),
+        None => None,
+    };
+    drop(bodies);
 
     let stop = StopSignal::install()?;
     let progress = progress_bar(steps, verbosity);
@@ -153,9 +186,15 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         let t = Instant::now();
         sim.tick();
         simulate_seconds += t.elapsed().as_secs_f64();
-        if step % args.record_every == 0 || step == steps {
+        let record = step % args.record_every == 0 || step == steps;
+        if record || frames.is_some() {
             sim.poses_into(&mut poses);
+        }
+        if record {
             trajectory.record(step, &poses)?;
+        }
+        if let Some(frames) = &mut frames {
+            frames.after_step(step, step == steps, &poses)?;
         }
         if let Some(bar) = &progress {
             bar.set_position(step);
@@ -169,6 +208,12 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         bar.finish_and_clear();
     }
     trajectory.finish()?;
+    if let Some(frames) = frames {
+        let count = frames.finish()?;
+        if let Some(info) = &mut manifest.frames {
+            info.count = count;
+        }
+    }
 
     let done = sim.step();
     manifest.status = if interrupted.is_some() {

@@ -1,0 +1,153 @@
+//! `swarm bench`: speed measured end to end, by running `swarm run` as a child process.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, ExitCode, Stdio};
+
+use anyhow::{Context, Result, bail};
+use clap::Args;
+
+use crate::cli::{Verbosity, parse_size};
+
+/// Arguments of `swarm bench`.
+#[derive(Debug, Args, Clone)]
+pub struct BenchArgs {
+    /// Measure frames per second of this scenario, simulated, drawn, encoded and written.
+    #[arg(long, value_name = "SCENARIO")]
+    pub render: PathBuf,
+    /// Frame size as WIDTHxHEIGHT [default: the scenario's].
+    #[arg(long, value_parser = parse_size)]
+    pub size: Option<(u32, u32)>,
+    /// Steps per repeat (one frame per step).
+    #[arg(long, default_value_t = 400)]
+    pub steps: u64,
+    /// Repeats; the median is reported.
+    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub repeats: u32,
+    /// Also time the matplotlib baseline script on the seed's frame, in the same run.
+    #[arg(long, value_name = "SCRIPT")]
+    pub baseline: Option<PathBuf>,
+}
+
+fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
+}
+
+/// One end-to-end run with frames; returns frames per second of wall time.
+fn frames_per_second(
+    scenario: &Path,
+    size: Option<(u32, u32)>,
+    steps: u64,
+    dir: &Path,
+) -> Result<f64> {
+    let exe = std::env::current_exe().context("cannot find the swarm executable")?;
+    let out = dir.join("run");
+    let mut cmd = Command::new(exe);
+    cmd.arg("run")
+        .arg(scenario)
+        .arg("--out")
+        .arg(&out)
+        .arg("--frames")
+        .arg(out.join("frames"));
+    cmd.args([
+        "--force",
+        "-q",
+        "--steps",
+        &steps.to_string(),
+        "--record-every",
+        &steps.to_string(),
+    ]);
+    if let Some((w, h)) = size {
+        cmd.args(["--size", &format!("{w}x{h}")]);
+    }
+    let status = cmd
+        .stdout(Stdio::null())
+        .status()
+        .context("cannot start swarm run")?;
+    if !status.success() {
+        bail!("swarm run {} failed ({status})", scenario.display());
+    }
+    let manifest: serde_json::Value = serde_json::from_slice(
+        &std::fs::read(out.join("run.json")).context("cannot read the bench run's run.json")?,
+    )
+    .context("cannot parse the bench run's run.json")?;
+    let frames = manifest["frames"]["count"].as_f64().unwrap_or(0.0);
+    let wall = manifest["timings"]["wall_seconds"].as_f64().unwrap_or(0.0);
+    if frames == 0.0 || wall <= 0.0 {
+        bail!("the bench run wrote no frames");
+    }
+    Ok(frames / wall)
+}
+
+/// `swarm bench`.
+pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
+    if !args.render.is_file() {
+        bail!("{}: no such scenario file", args.render.display());
+    }
+    let dir = std::env::temp_dir().join(format!("swarm-bench-{}", std::process::id()));
+    std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let result = (|| -> Result<()> {
+        let mut fps = Vec::new();
+        for r in 0..args.repeats {
+            let f = frames_per_second(&args.render, args.size, args.steps, &dir)?;
+            if verbosity == Verbosity::Verbose {
+                eprintln!("repeat {r}: {f:.1} frames/s");
+            }
+            fps.push(f);
+        }
+        let ours = median(fps.clone());
+        let size = args
+            .size
+            .map_or_else(|| "scenario's".to_string(), |(w, h)| format!("{w}x{h}"));
+        println!("scenario,size,steps,repeats,median_frames_per_s,min,max");
+        println!(
+            "{},{size},{},{},{ours:.1},{:.1},{:.1}",
+            args.render.display(),
+            args.steps,
+            args.repeats,
+            fps.iter().copied().fold(f64::INFINITY, f64::min),
+            fps.iter().copied().fold(0.0, f64::max)
+        );
+        if let Some(script) = &args.baseline {
+            let out = Command::new("python3")
+                .arg(script)
+                .args([
+                    "--frames",
+                    "100",
+                    "--repeats",
+                    &args.repeats.min(3).to_string(),
+                ])
+                .arg("--out")
+                .arg(dir.join("baseline"))
+                .output()
+                .context("cannot run python3 for the baseline")?;
+            if !out.status.success() {
+                bail!(
+                    "the baseline script failed:\n{}",
+                    String::from_utf8_lossy(&out.stderr)
+                );
+            }
+            let text = String::from_utf8_lossy(&out.stdout);
+            let base: f64 = text
+                .lines()
+                .rev()
+                .find_map(|l| l.strip_prefix("median_frames_per_s="))
+                .and_then(|v| v.trim().parse().ok())
+                .context("the baseline script printed no median_frames_per_s= line")?;
+            println!(
+                "baseline {}: {base:.2} frames/s; ratio {:.1}x",
+                script.display(),
+                ours / base
+            );
+        }
+        Ok(())
+    })();
+    let _ = std::fs::remove_dir_all(&dir);
+    result?;
+    Ok(ExitCode::SUCCESS)
+}

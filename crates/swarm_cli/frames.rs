@@ -1,0 +1,495 @@
+//! Frames on disk: PNG files drawn and encoded on a thread pool while the simulation runs,
+//! `frames.json`, and the optional GIF and MP4 made from the same frames in order.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+use std::process::{Child, ChildStdin, Command, Stdio};
+use std::sync::mpsc;
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use serde::Serialize;
+use swarm_core::{AgentBody, Pose, SimConfig};
+use swarm_render::{Canvas, FrameJob, RenderSettings, Renderer, Style, encode_png};
+use swarm_scenario::{RenderStyle, Scenario};
+
+use crate::cli::RunArgs;
+use crate::output::write_atomic;
+
+/// Frames per second written into animations.
+const ANIMATION_FPS: u32 = 20;
+
+/// Where and how frames are written, resolved from the scenario and the flags.
+#[derive(Clone, Debug)]
+pub struct FramePlan {
+    /// The frames directory.
+    pub dir: PathBuf,
+    /// A frame every this many steps.
+    pub every: u64,
+    /// What frames show.
+    pub settings: RenderSettings,
+    /// The animated GIF to write, if any.
+    pub gif: Option<PathBuf>,
+    /// The MP4 to write, if any.
+    pub mp4: Option<PathBuf>,
+}
+
+/// Resolves the frame plan: frames are written when asked for by a flag, or by default when
+/// the scenario has a `render` section, unless `--no-frames` is given.
+pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Option<FramePlan>> {
+    let wanted = args.frames.is_some() || args.gif.is_some() || args.mp4.is_some();
+    if args.no_frames || (!wanted && scenario.raw.render.is_none()) {
+        return Ok(None);
+    }
+    let render = scenario.render();
+    let (width, height) = args
+        .size
+        .unwrap_or((render.width.unwrap_or(640), render.height.unwrap_or(480)));
+    let n_agents = scenario.n_agents as usize;
+    let style = match render.style.unwrap_or(RenderStyle::Auto) {
+        RenderStyle::Auto => Style::auto(n_agents),
+        RenderStyle::Full => Style::Full,
+        RenderStyle::Glyph => Style::Glyph,
+        RenderStyle::Density => Style::Density,
+    };
+    let title = args
+        .scenario
+        .file_stem()
+        .map_or_else(|| "swarm".to_string(), |s| s.to_string_lossy().into_owned());
+    for (flag, path) in [("--gif", &args.gif), ("--mp4", &args.mp4)] {
+        if let Some(path) = path {
+            check_file_target(flag, path)?;
+        }
+    }
+    if args.mp4.is_some() {
+        check_ffmpeg()?;
+    }
+    Ok(Some(FramePlan {
+        dir: args
+            .frames
+            .clone()
+            .unwrap_or_else(|| out_dir.join("frames")),
+        every: args.frame_every.or(render.frame_every).unwrap_or(1),
+        settings: RenderSettings {
+            width,
+            height,
+            heatmap: render.heatmap.unwrap_or(false),
+            trails: render.trails.unwrap_or(true),
+            decorations: render.decorations.unwrap_or(false),
+            style,
+            title,
+        },
+        gif: args.gif.clone(),
+        mp4: args.mp4.clone(),
+    }))
+}
+
+fn check_file_target(flag: &str, path: &Path) -> Result<()> {
+    if path.is_dir() {
+        bail!("{flag} {} is a directory; give a file name", path.display());
+    }
+    let parent = path
+        .parent()
+        .filter(|p| !p.as_os_str().is_empty())
+        .unwrap_or(Path::new("."));
+    if !parent.is_dir() {
+        bail!(
+            "{flag} {}: directory {} does not exist",
+            path.display(),
+            parent.display()
+        );
+    }
+    Ok(())
+}
+
+/// Fails with a clear message when ffmpeg cannot be started.
+fn check_ffmpeg() -> Result<()> {
+    let found = Command::new("ffmpeg")
+        .arg("-version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !found {
+        bail!(
+            "--mp4 needs ffmpeg, which was not found on PATH; install it (for example `apt-get install ffmpeg`) or use --gif instead"
+        );
+    }
+    Ok(())
+}
+
+/// Removes what an earlier run left in a frames directory (used with `--force`).
+pub fn clear_old_frames(dir: &Path) -> Result<()> {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return Ok(());
+    };
+    for entry in entries.flatten() {
+        let name = entry.file_name();
+        let name = name.to_string_lossy();
+        let ours = (name.starts_with("frame_") && name.ends_with(".png"))
+            || name == "frames.json"
+            || (name.starts_with('.') && name.ends_with(".tmp"));
+        if ours && entry.path().is_file() {
+            fs::remove_file(entry.path())
+                .with_context(|| format!("cannot remove {}", entry.path().display()))?;
+        }
+    }
+    Ok(())
+}
+
+/// One entry of `frames.json`.
+#[derive(Clone, Debug, Serialize)]
+struct FrameEntry {
+    file: String,
+    step: u64,
+}
+
+/// `frames.json`.
+#[derive(Serialize)]
+struct FrameIndex<'a> {
+    width: u32,
+    height: u32,
+    world_to_pixel: [f64; 6],
+    frames: &'a [FrameEntry],
+}
+
+/// A finished frame, back from the pool.
+struct Done {
+    index: usize,
+    step: u64,
+    gif: Option<gif::Frame<'static>>,
+    rgb: Option<Vec<u8>>,
+}
+
+/// The name of frame `index`.
+pub fn frame_name(index: usize) -> String {
+    format!("frame_{index:06}.png")
+}
+
+/// Writes `bytes` under a temporary name and renames it into place. Unlike `write_atomic`
+/// it does not sync: frames are many and an interrupted process (not a power cut) is what
+/// must never leave a truncated PNG.
+fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    let tmp = path.with_file_name(format!(".{name}.tmp"));
+    let res = fs::write(&tmp, bytes).and_then(|()| fs::rename(&tmp, path));
+    if let Err(e) = res {
+        let _ = fs::remove_file(&tmp);
+        return Err(e).with_context(|| format!("cannot write {}", path.display()));
+    }
+    Ok(())
+}
+
+/// The GIF being written, under a temporary name until it is finished.
+struct GifSink {
+    path: PathBuf,
+    tmp: PathBuf,
+    encoder: gif::Encoder<BufWriter<fs::File>>,
+}
+
+/// The ffmpeg process an MP4 is piped to.
+struct Mp4Sink {
+    path: PathBuf,
+    tmp: PathBuf,
+    child: Child,
+    stdin: Option<ChildStdin>,
+}
+
+/// Draws, encodes and writes frames while the simulation runs.
+pub struct FrameWriter {
+    dir: PathBuf,
+    every: u64,
+    renderer: Renderer,
+    pool: rayon::ThreadPool,
+    tx: mpsc::Sender<Result<Done>>,
+    rx: mpsc::Receiver<Result<Done>>,
+    in_flight: usize,
+    max_in_flight: usize,
+    submitted: usize,
+    pending: BTreeMap<usize, Done>,
+    listed: Vec<FrameEntry>,
+    last_index_write: Instant,
+    gif: Option<GifSink>,
+    mp4: Option<Mp4Sink>,
+    size: (u32, u32),
+}
+
+impl FrameWriter {
+    /// Prepares the renderer and the animation sinks and submits frame 0.
+    pub fn start(
+        plan: &FramePlan,
+        config: &SimConfig,
+        bodies: &[AgentBody],
+        start: &[Pose],
+        threads: usize,
+    ) -> Result<Self> {
+        fs::create_dir_all(&plan.dir)
+            .with_context(|| format!("cannot create frames directory {}", plan.dir.display()))?;
+        let renderer = Renderer::new(&plan.settings, config, bodies, start);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .thread_name(|i| format!("swarm-frames-{i}"))
+            .build()
+            .context("cannot start the frame threads")?;
+        let (tx, rx) = mpsc::channel();
+        let (w, h) = (plan.settings.width, plan.settings.height);
+        let gif = match &plan.gif {
+            Some(path) => Some(open_gif(path, w, h)?),
+            None => None,
+        };
+        let mp4 = match &plan.mp4 {
+            Some(path) => Some(open_mp4(path, w, h)?),
+            None => None,
+        };
+        let mut writer = FrameWriter {
+            dir: plan.dir.clone(),
+            every: plan.every,
+            renderer,
+            pool,
+            tx,
+            rx,
+            in_flight: 0,
+            max_in_flight: 2 * threads.max(1) + 2,
+            submitted: 0,
+            pending: BTreeMap::new(),
+            listed: Vec::new(),
+            last_index_write: Instant::now(),
+            gif,
+            mp4,
+            size: (w, h),
+        };
+        writer.submit(0, start.to_vec())?;
+        writer.write_index()?;
+        Ok(writer)
+    }
+
+    /// Feeds the poses after `step`; a frame is drawn every `every` steps and at the last.
+    pub fn after_step(&mut self, step: u64, last: bool, poses: &[Pose]) -> Result<()> {
+        self.renderer.add_trail(poses);
+        if step.is_multiple_of(self.every) || last {
+            self.submit(step, poses.to_vec())?;
+        }
+        Ok(())
+    }
+
+    fn submit(&mut self, step: u64, poses: Vec<Pose>) -> Result<()> {
+        while self.in_flight >= self.max_in_flight {
+            self.receive(true)?;
+        }
+        let job = self.renderer.frame(step, poses);
+        let index = self.submitted;
+        let path = self.dir.join(frame_name(index));
+        let tx = self.tx.clone();
+        let want_gif = self.gif.is_some();
+        let want_rgb = self.mp4.is_some();
+        self.pool.spawn(move || {
+            let _ = tx.send(draw(job, index, &path, want_gif, want_rgb));
+        });
+        self.submitted += 1;
+        self.in_flight += 1;
+        self.receive(false)
+    }
+
+    /// Collects finished frames; blocks for one when `wait` is set.
+    fn receive(&mut self, wait: bool) -> Result<()> {
+        loop {
+            let msg = if wait {
+                match self.rx.recv() {
+                    Ok(m) => m,
+                    Err(_) => bail!("the frame threads stopped unexpectedly"),
+                }
+            } else {
+                match self.rx.try_recv() {
+                    Ok(m) => m,
+                    Err(_) => break,
+                }
+            };
+            self.in_flight -= 1;
+            let done = msg?;
+            self.pending.insert(done.index, done);
+            self.flush_in_order()?;
+            if wait {
+                break;
+            }
+        }
+        if self.last_index_write.elapsed() > Duration::from_millis(500) {
+            self.write_index()?;
+        }
+        Ok(())
+    }
+
+    fn flush_in_order(&mut self) -> Result<()> {
+        while let Some(done) = self.pending.remove(&self.listed.len()) {
+            if let (Some(sink), Some(frame)) = (&mut self.gif, &done.gif) {
+                sink.encoder
+                    .write_frame(frame)
+                    .with_context(|| format!("cannot write {}", sink.tmp.display()))?;
+            }
+            if let (Some(sink), Some(rgb)) = (&mut self.mp4, &done.rgb)
+                && let Some(stdin) = &mut sink.stdin
+            {
+                stdin
+                    .write_all(rgb)
+                    .context("ffmpeg stopped accepting frames")?;
+            }
+            self.listed.push(FrameEntry {
+                file: frame_name(done.index),
+                step: done.step,
+            });
+        }
+        Ok(())
+    }
+
+    fn write_index(&mut self) -> Result<()> {
+        let index = FrameIndex {
+            width: self.size.0,
+            height: self.size.1,
+            world_to_pixel: self.renderer.viewport().world_to_pixel(),
+            frames: &self.listed,
+        };
+        let mut text = serde_json::to_string_pretty(&index).context("cannot encode frames.json")?;
+        text.push('\n');
+        write_atomic(&self.dir.join("frames.json"), text.as_bytes())?;
+        self.last_index_write = Instant::now();
+        Ok(())
+    }
+
+    /// Waits for every frame, writes `frames.json` and finishes the animations. Returns the
+    /// number of frames.
+    pub fn finish(mut self) -> Result<usize> {
+        while self.in_flight > 0 {
+            self.receive(true)?;
+        }
+        self.write_index()?;
+        if let Some(sink) = self.gif.take() {
+            let GifSink { path, tmp, encoder } = sink;
+            let mut file = encoder
+                .into_inner()
+                .with_context(|| format!("cannot finish {}", tmp.display()))?;
+            file.flush()
+                .with_context(|| format!("cannot write {}", tmp.display()))?;
+            fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
+        }
+        if let Some(mut sink) = self.mp4.take() {
+            drop(sink.stdin.take());
+            let status = sink.child.wait().context("cannot wait for ffmpeg")?;
+            if !status.success() {
+                let _ = fs::remove_file(&sink.tmp);
+                bail!("ffmpeg failed ({status}) writing {}", sink.path.display());
+            }
+            fs::rename(&sink.tmp, &sink.path)
+                .with_context(|| format!("cannot write {}", sink.path.display()))?;
+        }
+        Ok(self.listed.len())
+    }
+}
+
+impl Drop for FrameWriter {
+    fn drop(&mut self) {
+        // Reached with sinks still open only on an error: leave no partial animation behind.
+        if let Some(sink) = self.gif.take() {
+            let _ = fs::remove_file(&sink.tmp);
+        }
+        if let Some(mut sink) = self.mp4.take() {
+            drop(sink.stdin.take());
+            let _ = sink.child.kill();
+            let _ = sink.child.wait();
+            let _ = fs::remove_file(&sink.tmp);
+        }
+    }
+}
+
+/// Draws, encodes and writes one frame (runs on the pool).
+fn draw(job: FrameJob, index: usize, path: &Path, want_gif: bool, want_rgb: bool) -> Result<Done> {
+    let canvas: Canvas = job.render();
+    let png = encode_png(&canvas).context("cannot encode a frame")?;
+    write_renamed(path, &png)?;
+    let gif = want_gif.then(|| {
+        let (w, h) = (canvas.width() as u16, canvas.height() as u16);
+        let mut frame = gif::Frame::from_rgb_speed(w, h, canvas.as_raw(), 10);
+        frame.delay = (100 / ANIMATION_FPS) as u16;
+        frame
+    });
+    let rgb = want_rgb.then(|| canvas.into_raw());
+    Ok(Done {
+        index,
+        step: job.step(),
+        gif,
+        rgb,
+    })
+}
+
+fn tmp_beside(path: &Path, suffix: &str) -> PathBuf {
+    let name = path
+        .file_name()
+        .map(|n| n.to_string_lossy().into_owned())
+        .unwrap_or_default();
+    path.with_file_name(format!(".{name}.tmp{suffix}"))
+}
+
+fn open_gif(path: &Path, w: u32, h: u32) -> Result<GifSink> {
+    let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {
+        bail!("a GIF is at most 65535 pixels on a side, not {w}x{h}");
+    };
+    let tmp = tmp_beside(path, "");
+    let file =
+        fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
+    let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    encoder
+        .set_repeat(gif::Repeat::Infinite)
+        .with_context(|| format!("cannot write {}", tmp.display()))?;
+    Ok(GifSink {
+        path: path.to_path_buf(),
+        tmp,
+        encoder,
+    })
+}
+
+fn open_mp4(path: &Path, w: u32, h: u32) -> Result<Mp4Sink> {
+    let tmp = tmp_beside(path, ".mp4");
+    let mut child = Command::new("ffmpeg")
+        .args([
+            "-y",
+            "-loglevel",
+            "error",
+            "-f",
+            "rawvideo",
+            "-pix_fmt",
+            "rgb24",
+        ])
+        .args([
+            "-s",
+            &format!("{w}x{h}"),
+            "-r",
+            &ANIMATION_FPS.to_string(),
+            "-i",
+            "-",
+        ])
+        .args([
+            "-vf",
+            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+            "-pix_fmt",
+            "yuv420p",
+            "-f",
+            "mp4",
+        ])
+        .arg(&tmp)
+        .stdin(Stdio::piped())
+        .stdout(Stdio::null())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .context("cannot start ffmpeg")?;
+    let stdin = child.stdin.take();
+    Ok(Mp4Sink {
+        path: path.to_path_buf(),
+        tmp,
+        child,
+        stdin,
+    })
+}

@@ -1,0 +1,127 @@
+//! `swarm plot`: the seed's Figure 1 kind of picture for a finished run.
+
+use std::path::Path;
+use std::process::ExitCode;
+
+use anyhow::{Context, Result, bail};
+use glam::DVec2;
+use swarm_core::AgentBody;
+use swarm_render::{PlotInput, encode_png, plot_run};
+
+use crate::cli::Verbosity;
+use crate::output::write_atomic;
+use crate::run::load_scenario;
+
+/// Parses a trajectory CSV into per-agent paths.
+fn read_paths(path: &Path, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map(|(_, l)| l).unwrap_or_default();
+    if !header.starts_with("step,id,x,y,theta") {
+        bail!(
+            "{}:1: expected the header step,id,x,y,theta, found {header:?}",
+            path.display()
+        );
+    }
+    let mut paths = vec![Vec::new(); n_agents];
+    for (k, line) in lines {
+        let bad = || format!("{}:{}: malformed row {line:?}", path.display(), k + 1);
+        let mut cols = line.split(',');
+        let mut next = || cols.next().with_context(bad);
+        let step: u64 = next()?.parse().with_context(bad)?;
+        let id: usize = next()?.parse().with_context(bad)?;
+        let x: f64 = next()?.parse().with_context(bad)?;
+        let y: f64 = next()?.parse().with_context(bad)?;
+        if id >= n_agents {
+            bail!(
+                "{}:{}: agent id {id} but the scenario has {n_agents} agents",
+                path.display(),
+                k + 1
+            );
+        }
+        paths[id].push((step, DVec2::new(x, y)));
+    }
+    Ok(paths)
+}
+
+/// `swarm plot`.
+pub fn plot(
+    run_dir: &Path,
+    output: Option<&Path>,
+    size: (u32, u32),
+    verbosity: Verbosity,
+) -> Result<ExitCode> {
+    let scenario_path = run_dir.join("scenario.ron");
+    let trajectory_path = run_dir.join("trajectory.csv");
+    if !run_dir.is_dir() {
+        bail!("{} is not a directory", run_dir.display());
+    }
+    if !scenario_path.is_file() || !trajectory_path.is_file() {
+        bail!(
+            "{} is not a run directory: it needs scenario.ron and trajectory.csv, as `swarm run` writes them",
+            run_dir.display()
+        );
+    }
+    let (_, scenario) = load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+    let state = scenario.initial_state();
+    let n_kinds = scenario.config.kinds.0.len();
+    let mut kind_names: Vec<String> = scenario
+        .config
+        .kinds
+        .0
+        .iter()
+        .map(|k| k.name.clone())
+        .collect();
+    kind_names.push("gradient".to_string());
+    let paths = read_paths(&trajectory_path, state.agents.len())?;
+    let paths: Vec<(usize, Vec<(u64, DVec2)>)> = state
+        .agents
+        .iter()
+        .zip(paths)
+        .map(|(agent, path)| {
+            let kind = match agent.body {
+                AgentBody::Vehicle(k) => usize::from(k.0),
+                AgentBody::Gradient(_) => n_kinds,
+            };
+            (kind, path)
+        })
+        .collect();
+    // The scenario's name as run.json recorded it, or the directory's.
+    let name = std::fs::read(run_dir.join("run.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .and_then(|m| m["scenario_file"].as_str().map(str::to_string))
+        .and_then(|f| {
+            Path::new(&f)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+        })
+        .or_else(|| {
+            run_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+        })
+        .unwrap_or_default();
+    let plural = if paths.len() == 1 { "" } else { "s" };
+    let title = format!(
+        "{name}: {} agent{plural}, {} steps",
+        paths.len(),
+        scenario.steps()
+    );
+    let input = PlotInput {
+        bounds: scenario.config.bounds,
+        sources: &scenario.config.sources.0,
+        paths: &paths,
+        kind_names: &kind_names,
+        title: &title,
+    };
+    let canvas = plot_run(&input, size.0, size.1)?;
+    let png = encode_png(&canvas).context("cannot encode the plot")?;
+    let out = output.map_or_else(|| run_dir.join("plot.png"), Path::to_path_buf);
+    write_atomic(&out, &png)?;
+    if verbosity != Verbosity::Quiet {
+        eprintln!("wrote {}", out.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}

@@ -1,0 +1,288 @@
+//! The seed's Figure 1 kind of picture for a finished run: each vehicle's path over the
+//! field, its coordinates over time, and its distance to the nearest source.
+
+use glam::DVec2;
+use plotters::prelude::*;
+use swarm_core::{Source, WorldBounds, field_at};
+
+use crate::canvas::Canvas;
+use crate::color::{self, Rgb};
+
+/// At most this many agents get their own line; a larger run shows an evenly spaced sample
+/// of them plus the mean distance over all agents.
+pub const MAX_PLOTTED_AGENTS: usize = 24;
+
+/// A plot could not be drawn.
+#[derive(Debug, thiserror::Error)]
+pub enum PlotError {
+    /// There is nothing to plot.
+    #[error("the trajectory holds no rows")]
+    Empty,
+    /// The plotting backend failed.
+    #[error("cannot draw the plot: {0}")]
+    Draw(String),
+}
+
+/// What `plot_run` needs: the world and sources, and each agent's recorded path.
+pub struct PlotInput<'a> {
+    /// The world rectangle and edge rule.
+    pub bounds: WorldBounds,
+    /// The sources.
+    pub sources: &'a [Source],
+    /// Per agent: its colour index (its kind) and its path as `(step, position)`.
+    pub paths: &'a [(usize, Vec<(u64, DVec2)>)],
+    /// The kind names, by colour index, for the legend.
+    pub kind_names: &'a [String],
+    /// The title.
+    pub title: &'a str,
+}
+
+fn rgb(c: Rgb) -> RGBColor {
+    RGBColor(c.0[0], c.0[1], c.0[2])
+}
+
+fn err<E: std::fmt::Display>(e: E) -> PlotError {
+    PlotError::Draw(e.to_string())
+}
+
+/// The pieces of a path between jumps across the world (edge rules that teleport).
+fn unbroken(path: &[(u64, DVec2)], size: DVec2) -> Vec<Vec<(f64, f64)>> {
+    let mut pieces = vec![Vec::new()];
+    for (k, (_, p)) in path.iter().enumerate() {
+        if k > 0 {
+            let d = (*p - path[k - 1].1).abs();
+            if d.x > 0.5 * size.x || d.y > 0.5 * size.y {
+                pieces.push(Vec::new());
+            }
+        }
+        if let Some(last) = pieces.last_mut() {
+            last.push((p.x, p.y));
+        }
+    }
+    pieces
+}
+
+/// Draws the plot into a `width × height` canvas.
+pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas, PlotError> {
+    let paths = input.paths;
+    if paths.iter().all(|(_, p)| p.is_empty()) {
+        return Err(PlotError::Empty);
+    }
+    // Plotters draws text with a registered font; the bundled one is registered once.
+    static REGISTER: std::sync::Once = std::sync::Once::new();
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            crate::text::FONT_BYTES,
+        );
+    });
+
+    let chosen: Vec<usize> = if paths.len() <= MAX_PLOTTED_AGENTS {
+        (0..paths.len()).collect()
+    } else {
+        (0..MAX_PLOTTED_AGENTS)
+            .map(|k| k * paths.len() / MAX_PLOTTED_AGENTS)
+            .collect()
+    };
+    let bounds = input.bounds;
+    let nearest = |p: DVec2| {
+        input
+            .sources
+            .iter()
+            .map(|s| bounds.offset(s.position, p).length())
+            .fold(f64::INFINITY, f64::min)
+    };
+    let last_step = paths
+        .iter()
+        .filter_map(|(_, p)| p.last().map(|r| r.0))
+        .max()
+        .unwrap_or(0)
+        .max(1);
+
+    let mut buffer = vec![255u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let root = root.titled(input.title, ("sans-serif", 22)).map_err(err)?;
+        let (left, right) = root.split_horizontally(width * 11 / 20);
+        let panels = right.split_evenly((2, 1));
+
+        // The paths over the field.
+        let (min, max) = (bounds.min, bounds.max);
+        let mut chart = ChartBuilder::on(&left)
+            .margin(12)
+            .x_label_area_size(36)
+            .y_label_area_size(44)
+            .build_cartesian_2d(min.x..max.x, min.y..max.y)
+            .map_err(err)?;
+        chart
+            .configure_mesh()
+            .x_desc("x")
+            .y_desc("y")
+            .disable_mesh()
+            .draw()
+            .map_err(err)?;
+        if !input.sources.is_empty() {
+            let n = 80;
+            let cell = (max - min) / n as f64;
+            let values: Vec<f64> = (0..n * n)
+                .map(|k| {
+                    let c = min + cell * DVec2::new((k % n) as f64 + 0.5, (k / n) as f64 + 0.5);
+                    field_at(input.sources, &bounds, c)
+                })
+                .collect();
+            let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = values.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            let span = if hi > lo { hi - lo } else { 1.0 };
+            chart
+                .draw_series(values.iter().enumerate().map(|(k, v)| {
+                    let c0 = min + cell * DVec2::new((k % n) as f64, (k / n) as f64);
+                    let c1 = c0 + cell;
+                    let shade = color::field_color((v - lo) / span).mix(color::BACKGROUND, 0.6);
+                    Rectangle::new([(c0.x, c0.y), (c1.x, c1.y)], rgb(shade).filled())
+                }))
+                .map_err(err)?;
+            chart
+                .draw_series(input.sources.iter().map(|s| {
+                    Circle::new(
+                        (s.position.x, s.position.y),
+                        6,
+                        rgb(color::SOURCE_FILL).filled(),
+                    )
+                }))
+                .map_err(err)?;
+        }
+        let mut labelled = vec![false; input.kind_names.len() + 1];
+        for &i in &chosen {
+            let (kind, path) = &paths[i];
+            let c = rgb(color::kind_color(*kind));
+            for piece in unbroken(path, max - min) {
+                let series = chart
+                    .draw_series(LineSeries::new(piece, c.stroke_width(2)))
+                    .map_err(err)?;
+                if let Some(seen) = labelled.get_mut(*kind)
+                    && !*seen
+                {
+                    *seen = true;
+                    let name = input.kind_names.get(*kind).cloned().unwrap_or_default();
+                    series.label(name).legend(move |(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                    });
+                }
+            }
+            if let Some((_, p)) = path.first() {
+                chart
+                    .draw_series(std::iter::once(Cross::new(
+                        (p.x, p.y),
+                        5,
+                        rgb(color::INK).stroke_width(2),
+                    )))
+                    .map_err(err)?;
+            }
+        }
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+
+        // x(t) and y(t).
+        let (lo, hi) = (min.x.min(min.y), max.x.max(max.y));
+        let mut coords = ChartBuilder::on(&panels[0])
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(44)
+            .build_cartesian_2d(0.0..last_step as f64, lo..hi)
+            .map_err(err)?;
+        coords
+            .configure_mesh()
+            .x_desc("step")
+            .y_desc("x, y")
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .draw()
+            .map_err(err)?;
+        for (n, &i) in chosen.iter().enumerate() {
+            let (kind, path) = &paths[i];
+            let c = rgb(color::kind_color(*kind));
+            let xs = path.iter().map(|(t, p)| (*t as f64, p.x));
+            let ys = path.iter().map(|(t, p)| (*t as f64, p.y));
+            let sx = coords
+                .draw_series(LineSeries::new(xs, c.stroke_width(2)))
+                .map_err(err)?;
+            if n == 0 {
+                sx.label("x").legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
+                });
+            }
+            let sy = coords
+                .draw_series(DashedLineSeries::new(ys, 6, 4, c.stroke_width(2)))
+                .map_err(err)?;
+            if n == 0 {
+                sy.label("y (dashed)").legend(move |(x, y)| {
+                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
+                });
+            }
+        }
+        coords
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+
+        // Distance to the nearest source.
+        if !input.sources.is_empty() {
+            let dmax = paths
+                .iter()
+                .flat_map(|(_, p)| p.iter().map(|(_, q)| nearest(*q)))
+                .filter(|d| d.is_finite())
+                .fold(0.0, f64::max)
+                .max(1e-9);
+            let mut dist = ChartBuilder::on(&panels[1])
+                .margin(12)
+                .x_label_area_size(30)
+                .y_label_area_size(44)
+                .build_cartesian_2d(0.0..last_step as f64, 0.0..dmax * 1.05)
+                .map_err(err)?;
+            dist.configure_mesh()
+                .x_desc("step")
+                .y_desc("distance to nearest source")
+                .x_label_formatter(&|v| format!("{v:.0}"))
+                .draw()
+                .map_err(err)?;
+            for &i in &chosen {
+                let (kind, path) = &paths[i];
+                let c = rgb(color::kind_color(*kind));
+                let line = path.iter().map(|(t, p)| (*t as f64, nearest(*p)));
+                dist.draw_series(LineSeries::new(line, c.stroke_width(2)))
+                    .map_err(err)?;
+            }
+            if paths.len() > chosen.len() {
+                // The mean over every agent, for large runs.
+                let steps: Vec<u64> = paths[0].1.iter().map(|r| r.0).collect();
+                let mean = steps.iter().enumerate().map(|(k, t)| {
+                    let (sum, n) = paths
+                        .iter()
+                        .filter_map(|(_, p)| p.get(k).map(|r| nearest(r.1)))
+                        .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+                    (*t as f64, sum / n.max(1) as f64)
+                });
+                dist.draw_series(LineSeries::new(mean, BLACK.stroke_width(3)))
+                    .map_err(err)?
+                    .label("mean over all agents")
+                    .legend(|(x, y)| {
+                        PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(3))
+                    });
+                dist.configure_series_labels()
+                    .background_style(WHITE.mix(0.85))
+                    .border_style(BLACK)
+                    .draw()
+                    .map_err(err)?;
+            }
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(Canvas::from_raw(width, height, buffer))
+}
