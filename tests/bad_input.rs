@@ -238,3 +238,33 @@ fn bad_flags_exit_2() {
     let out = swarm(["frobnicate"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn a_run_that_overflows_f64_stops_with_a_message() {
+    // On an open plane the position itself overflows (the seed's edge rule would snap it
+    // back to a finite corner).
+    let text = GOOD
+        .replace(
+            "(position: (x: 1.0, y: 1.0), field: Gaussian(sigma: 0.1))",
+            "(position: (x: 1.0, y: 1.0), amplitude: 1e307, field: Gaussian(sigma: 0.1))",
+        )
+        .replace(
+            "seed: 0,",
+            "seed: 0, world: (min: (x: 0.0, y: 0.0), max: (x: 2.0, y: 2.0), boundary: Open),",
+        );
+    assert!(text.contains("1e307"));
+    let dir = TempDir::new("diverge");
+    let path = dir.write("big.ron", text);
+    let out = swarm([
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let err = stderr(&out);
+    assert!(
+        err.contains("diverged at step 1") && err.contains("agent 0"),
+        "{err}"
+    );
+}

@@ -6,5 +6,6 @@ mod bad_input;
 mod behaviour;
 mod cli;
 mod render;
+mod resume;
 mod seed;
 mod util;

@@ -33,6 +33,14 @@ pub enum Command {
         #[arg(long = "set", value_name = "PATH=VALUE")]
         set: Vec<String>,
     },
+    /// Continue an interrupted run from its checkpoint to the original final step.
+    Resume {
+        /// The run directory.
+        run_dir: PathBuf,
+        /// Worker threads [default: as the original run]. Results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
+    },
     /// Draw a finished run: paths over the field, x(t), y(t) and distance to the nearest source.
     Plot {
         /// The run directory (holding scenario.ron and trajectory.csv).
@@ -79,6 +87,9 @@ pub struct RunArgs {
     /// Replace the results of an earlier run in the output directory.
     #[arg(long)]
     pub force: bool,
+    /// Write DIR/checkpoint.bin every K steps, for `swarm resume`.
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+    pub checkpoint_every: Option<u64>,
     /// Write PNG frames to this directory [default: <out>/frames when the scenario has a
     /// `render` section].
     #[arg(long)]
@@ -104,7 +115,7 @@ pub struct RunArgs {
 }
 
 /// The largest frame side in pixels.
-pub const MAX_FRAME_SIDE: u32 = 16384;
+pub const MAX_FRAME_SIDE: u32 = 8192;
 
 /// Parses `WIDTHxHEIGHT`.
 pub fn parse_size(text: &str) -> Result<(u32, u32), String> {
@@ -149,6 +160,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
     match cli.command {
         Command::Run(args) => crate::run::run(&args, verbosity),
         Command::Validate { scenario, set } => crate::run::validate(&scenario, &set, verbosity),
+        Command::Resume { run_dir, threads } => crate::run::resume(&run_dir, threads, verbosity),
         Command::Plot {
             run_dir,
             output,

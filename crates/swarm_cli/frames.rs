@@ -1,16 +1,18 @@
 //! Frames on disk: PNG files drawn and encoded on a thread pool while the simulation runs,
-//! `frames.json`, and the optional GIF and MP4 made from the same frames in order.
+//! `frames.json`, and the optional GIF and MP4, assembled from the PNG files in order once
+//! the run is complete (so that a resumed run makes exactly the same animation).
 
 use std::collections::BTreeMap;
 use std::fs;
 use std::io::{BufWriter, Write};
 use std::path::{Path, PathBuf};
-use std::process::{Child, ChildStdin, Command, Stdio};
+use std::process::{Command, Stdio};
 use std::sync::mpsc;
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use serde::Serialize;
+use rayon::prelude::*;
+use serde::{Deserialize, Serialize};
 use swarm_core::{AgentBody, Pose, SimConfig};
 use swarm_render::{Canvas, FrameJob, RenderSettings, Renderer, Style, encode_png};
 use swarm_scenario::{RenderStyle, Scenario};
@@ -22,7 +24,7 @@ use crate::output::write_atomic;
 const ANIMATION_FPS: u32 = 20;
 
 /// Where and how frames are written, resolved from the scenario and the flags.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct FramePlan {
     /// The frames directory.
     pub dir: PathBuf,
@@ -66,11 +68,15 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
     if args.mp4.is_some() {
         check_ffmpeg()?;
     }
+    let dir = args
+        .frames
+        .clone()
+        .unwrap_or_else(|| out_dir.join("frames"));
+    let absolute = |p: &Path| {
+        std::path::absolute(p).with_context(|| format!("cannot resolve {}", p.display()))
+    };
     Ok(Some(FramePlan {
-        dir: args
-            .frames
-            .clone()
-            .unwrap_or_else(|| out_dir.join("frames")),
+        dir: absolute(&dir)?,
         every: args.frame_every.or(render.frame_every).unwrap_or(1),
         settings: RenderSettings {
             width,
@@ -81,8 +87,8 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
             style,
             title,
         },
-        gif: args.gif.clone(),
-        mp4: args.mp4.clone(),
+        gif: args.gif.as_deref().map(absolute).transpose()?,
+        mp4: args.mp4.as_deref().map(absolute).transpose()?,
     }))
 }
 
@@ -105,7 +111,7 @@ fn check_file_target(flag: &str, path: &Path) -> Result<()> {
 }
 
 /// Fails with a clear message when ffmpeg cannot be started.
-fn check_ffmpeg() -> Result<()> {
+pub fn check_ffmpeg() -> Result<()> {
     let found = Command::new("ffmpeg")
         .arg("-version")
         .stdout(Stdio::null())
@@ -140,8 +146,8 @@ pub fn clear_old_frames(dir: &Path) -> Result<()> {
 }
 
 /// One entry of `frames.json`.
-#[derive(Clone, Debug, Serialize)]
-struct FrameEntry {
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct FrameEntry {
     file: String,
     step: u64,
 }
@@ -159,8 +165,15 @@ struct FrameIndex<'a> {
 struct Done {
     index: usize,
     step: u64,
-    gif: Option<gif::Frame<'static>>,
-    rgb: Option<Vec<u8>>,
+}
+
+/// What a checkpoint keeps of the frames: the list so far and the trail layer.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct FramesCheckpoint {
+    /// The frames written, in order.
+    pub listed: Vec<FrameEntry>,
+    /// The trail layer's coverage bytes (empty without trails).
+    pub trails: Vec<u8>,
 }
 
 /// The name of frame `index`.
@@ -185,21 +198,6 @@ fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
     Ok(())
 }
 
-/// The GIF being written, under a temporary name until it is finished.
-struct GifSink {
-    path: PathBuf,
-    tmp: PathBuf,
-    encoder: gif::Encoder<BufWriter<fs::File>>,
-}
-
-/// The ffmpeg process an MP4 is piped to.
-struct Mp4Sink {
-    path: PathBuf,
-    tmp: PathBuf,
-    child: Child,
-    stdin: Option<ChildStdin>,
-}
-
 /// Draws, encodes and writes frames while the simulation runs.
 pub struct FrameWriter {
     dir: PathBuf,
@@ -214,23 +212,23 @@ pub struct FrameWriter {
     pending: BTreeMap<usize, Done>,
     listed: Vec<FrameEntry>,
     last_index_write: Instant,
-    gif: Option<GifSink>,
-    mp4: Option<Mp4Sink>,
     size: (u32, u32),
 }
 
 impl FrameWriter {
-    /// Prepares the renderer and the animation sinks and submits frame 0.
+    /// Prepares the renderer and submits frame 0, or, when resuming, restores the frame list
+    /// and trail layer of a checkpoint instead.
     pub fn start(
         plan: &FramePlan,
         config: &SimConfig,
         bodies: &[AgentBody],
         start: &[Pose],
         threads: usize,
+        resume: Option<&FramesCheckpoint>,
     ) -> Result<Self> {
         fs::create_dir_all(&plan.dir)
             .with_context(|| format!("cannot create frames directory {}", plan.dir.display()))?;
-        let renderer = Renderer::new(&plan.settings, config, bodies, start);
+        let mut renderer = Renderer::new(&plan.settings, config, bodies, start);
         let pool = rayon::ThreadPoolBuilder::new()
             .num_threads(threads.max(1))
             .thread_name(|i| format!("swarm-frames-{i}"))
@@ -238,14 +236,17 @@ impl FrameWriter {
             .context("cannot start the frame threads")?;
         let (tx, rx) = mpsc::channel();
         let (w, h) = (plan.settings.width, plan.settings.height);
-        let gif = match &plan.gif {
-            Some(path) => Some(open_gif(path, w, h)?),
-            None => None,
-        };
-        let mp4 = match &plan.mp4 {
-            Some(path) => Some(open_mp4(path, w, h)?),
-            None => None,
-        };
+        // Frames in flight are bounded by count and by memory (about 256 MiB of pixels).
+        let frame_bytes = (w as usize * h as usize * 4).max(1);
+        let max_in_flight = (2 * threads.max(1) + 2)
+            .min((256 << 20) / frame_bytes)
+            .max(1);
+        if let Some(saved) = resume
+            && !saved.trails.is_empty()
+            && !renderer.restore_trails(&saved.trails)
+        {
+            bail!("the checkpoint's trail layer does not match the frame size {w}x{h}");
+        }
         let mut writer = FrameWriter {
             dir: plan.dir.clone(),
             every: plan.every,
@@ -254,16 +255,20 @@ impl FrameWriter {
             tx,
             rx,
             in_flight: 0,
-            max_in_flight: 2 * threads.max(1) + 2,
+            max_in_flight,
             submitted: 0,
             pending: BTreeMap::new(),
             listed: Vec::new(),
             last_index_write: Instant::now(),
-            gif,
-            mp4,
             size: (w, h),
         };
-        writer.submit(0, start.to_vec())?;
+        match resume {
+            Some(saved) => {
+                writer.listed = saved.listed.clone();
+                writer.submitted = saved.listed.len();
+            }
+            None => writer.submit(0, start.to_vec())?,
+        }
         writer.write_index()?;
         Ok(writer)
     }
@@ -285,10 +290,8 @@ impl FrameWriter {
         let index = self.submitted;
         let path = self.dir.join(frame_name(index));
         let tx = self.tx.clone();
-        let want_gif = self.gif.is_some();
-        let want_rgb = self.mp4.is_some();
         self.pool.spawn(move || {
-            let _ = tx.send(draw(job, index, &path, want_gif, want_rgb));
+            let _ = tx.send(draw(job, index, &path));
         });
         self.submitted += 1;
         self.in_flight += 1;
@@ -325,24 +328,29 @@ impl FrameWriter {
 
     fn flush_in_order(&mut self) -> Result<()> {
         while let Some(done) = self.pending.remove(&self.listed.len()) {
-            if let (Some(sink), Some(frame)) = (&mut self.gif, &done.gif) {
-                sink.encoder
-                    .write_frame(frame)
-                    .with_context(|| format!("cannot write {}", sink.tmp.display()))?;
-            }
-            if let (Some(sink), Some(rgb)) = (&mut self.mp4, &done.rgb)
-                && let Some(stdin) = &mut sink.stdin
-            {
-                stdin
-                    .write_all(rgb)
-                    .context("ffmpeg stopped accepting frames")?;
-            }
             self.listed.push(FrameEntry {
                 file: frame_name(done.index),
                 step: done.step,
             });
         }
         Ok(())
+    }
+
+    /// Waits for every frame in flight and rewrites `frames.json`; returns what a checkpoint
+    /// needs to continue the frames exactly.
+    pub fn sync(&mut self) -> Result<FramesCheckpoint> {
+        while self.in_flight > 0 {
+            self.receive(true)?;
+        }
+        self.write_index()?;
+        Ok(FramesCheckpoint {
+            listed: self.listed.clone(),
+            trails: self
+                .renderer
+                .trail_bytes()
+                .map(<[u8]>::to_vec)
+                .unwrap_or_default(),
+        })
     }
 
     fn write_index(&mut self) -> Result<()> {
@@ -359,68 +367,21 @@ impl FrameWriter {
         Ok(())
     }
 
-    /// Waits for every frame, writes `frames.json` and finishes the animations. Returns the
-    /// number of frames.
-    pub fn finish(mut self) -> Result<usize> {
-        while self.in_flight > 0 {
-            self.receive(true)?;
-        }
-        self.write_index()?;
-        if let Some(sink) = self.gif.take() {
-            let GifSink { path, tmp, encoder } = sink;
-            let mut file = encoder
-                .into_inner()
-                .with_context(|| format!("cannot finish {}", tmp.display()))?;
-            file.flush()
-                .with_context(|| format!("cannot write {}", tmp.display()))?;
-            fs::rename(&tmp, &path).with_context(|| format!("cannot write {}", path.display()))?;
-        }
-        if let Some(mut sink) = self.mp4.take() {
-            drop(sink.stdin.take());
-            let status = sink.child.wait().context("cannot wait for ffmpeg")?;
-            if !status.success() {
-                let _ = fs::remove_file(&sink.tmp);
-                bail!("ffmpeg failed ({status}) writing {}", sink.path.display());
-            }
-            fs::rename(&sink.tmp, &sink.path)
-                .with_context(|| format!("cannot write {}", sink.path.display()))?;
-        }
-        Ok(self.listed.len())
-    }
-}
-
-impl Drop for FrameWriter {
-    fn drop(&mut self) {
-        // Reached with sinks still open only on an error: leave no partial animation behind.
-        if let Some(sink) = self.gif.take() {
-            let _ = fs::remove_file(&sink.tmp);
-        }
-        if let Some(mut sink) = self.mp4.take() {
-            drop(sink.stdin.take());
-            let _ = sink.child.kill();
-            let _ = sink.child.wait();
-            let _ = fs::remove_file(&sink.tmp);
-        }
+    /// Waits for every frame and writes `frames.json`. Returns the frames written.
+    pub fn finish(mut self) -> Result<Vec<FrameEntry>> {
+        self.sync()?;
+        Ok(self.listed)
     }
 }
 
 /// Draws, encodes and writes one frame (runs on the pool).
-fn draw(job: FrameJob, index: usize, path: &Path, want_gif: bool, want_rgb: bool) -> Result<Done> {
+fn draw(job: FrameJob, index: usize, path: &Path) -> Result<Done> {
     let canvas: Canvas = job.render();
     let png = encode_png(&canvas).context("cannot encode a frame")?;
     write_renamed(path, &png)?;
-    let gif = want_gif.then(|| {
-        let (w, h) = (canvas.width() as u16, canvas.height() as u16);
-        let mut frame = gif::Frame::from_rgb_speed(w, h, canvas.as_raw(), 10);
-        frame.delay = (100 / ANIMATION_FPS) as u16;
-        frame
-    });
-    let rgb = want_rgb.then(|| canvas.into_raw());
     Ok(Done {
         index,
         step: job.step(),
-        gif,
-        rgb,
     })
 }
 
@@ -432,64 +393,122 @@ fn tmp_beside(path: &Path, suffix: &str) -> PathBuf {
     path.with_file_name(format!(".{name}.tmp{suffix}"))
 }
 
-fn open_gif(path: &Path, w: u32, h: u32) -> Result<GifSink> {
-    let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {
-        bail!("a GIF is at most 65535 pixels on a side, not {w}x{h}");
-    };
-    let tmp = tmp_beside(path, "");
-    let file =
-        fs::File::create(&tmp).with_context(|| format!("cannot create {}", tmp.display()))?;
-    let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    encoder
-        .set_repeat(gif::Repeat::Infinite)
-        .with_context(|| format!("cannot write {}", tmp.display()))?;
-    Ok(GifSink {
-        path: path.to_path_buf(),
-        tmp,
-        encoder,
-    })
+/// Decodes frames `listed` of `dir` in order, a chunk at a time in parallel, and hands
+/// each to `sink`.
+fn each_frame(
+    dir: &Path,
+    listed: &[FrameEntry],
+    mut sink: impl FnMut(image::RgbImage) -> Result<()>,
+) -> Result<()> {
+    for chunk in listed.chunks(16) {
+        let images: Vec<Result<image::RgbImage>> = chunk
+            .par_iter()
+            .map(|f| {
+                let path = dir.join(&f.file);
+                Ok(image::open(&path)
+                    .with_context(|| format!("cannot read frame {}", path.display()))?
+                    .to_rgb8())
+            })
+            .collect();
+        for img in images {
+            sink(img?)?;
+        }
+    }
+    Ok(())
 }
 
-fn open_mp4(path: &Path, w: u32, h: u32) -> Result<Mp4Sink> {
-    let tmp = tmp_beside(path, ".mp4");
-    let mut child = Command::new("ffmpeg")
-        .args([
-            "-y",
-            "-loglevel",
-            "error",
-            "-f",
-            "rawvideo",
-            "-pix_fmt",
-            "rgb24",
-        ])
-        .args([
-            "-s",
-            &format!("{w}x{h}"),
-            "-r",
-            &ANIMATION_FPS.to_string(),
-            "-i",
-            "-",
-        ])
-        .args([
-            "-vf",
-            "pad=ceil(iw/2)*2:ceil(ih/2)*2",
-            "-pix_fmt",
-            "yuv420p",
-            "-f",
-            "mp4",
-        ])
-        .arg(&tmp)
-        .stdin(Stdio::piped())
-        .stdout(Stdio::null())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .context("cannot start ffmpeg")?;
-    let stdin = child.stdin.take();
-    Ok(Mp4Sink {
-        path: path.to_path_buf(),
-        tmp,
-        child,
-        stdin,
-    })
+/// Writes the GIF and MP4 of `plan` from the frames on disk.
+pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry]) -> Result<()> {
+    let (w, h) = (plan.settings.width, plan.settings.height);
+    if let Some(path) = &plan.gif {
+        let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {
+            bail!("a GIF is at most 65535 pixels on a side, not {w}x{h}");
+        };
+        let tmp = tmp_beside(path, "");
+        let res = (|| -> Result<()> {
+            let file = fs::File::create(&tmp)
+                .with_context(|| format!("cannot create {}", tmp.display()))?;
+            let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])?;
+            encoder.set_repeat(gif::Repeat::Infinite)?;
+            for chunk in listed.chunks(16) {
+                // Quantising is the slow part, so it runs in parallel; frames go out in order.
+                let frames: Vec<Result<gif::Frame<'static>>> = chunk
+                    .par_iter()
+                    .map(|f| {
+                        let p = plan.dir.join(&f.file);
+                        let img = image::open(&p)
+                            .with_context(|| format!("cannot read frame {}", p.display()))?
+                            .to_rgb8();
+                        let mut frame = gif::Frame::from_rgb_speed(w16, h16, img.as_raw(), 10);
+                        frame.delay = (100 / ANIMATION_FPS) as u16;
+                        Ok(frame)
+                    })
+                    .collect();
+                for frame in frames {
+                    encoder.write_frame(&frame?)?;
+                }
+            }
+            let mut file = encoder.into_inner()?;
+            file.flush()?;
+            file.get_ref().sync_all()?;
+            fs::rename(&tmp, path)?;
+            Ok(())
+        })();
+        if let Err(e) = res {
+            let _ = fs::remove_file(&tmp);
+            return Err(e).with_context(|| format!("cannot write {}", path.display()));
+        }
+    }
+    if let Some(path) = &plan.mp4 {
+        check_ffmpeg()?;
+        let tmp = tmp_beside(path, ".mp4");
+        let mut child = Command::new("ffmpeg")
+            .args([
+                "-y",
+                "-loglevel",
+                "error",
+                "-f",
+                "rawvideo",
+                "-pix_fmt",
+                "rgb24",
+            ])
+            .args([
+                "-s",
+                &format!("{w}x{h}"),
+                "-r",
+                &ANIMATION_FPS.to_string(),
+                "-i",
+                "-",
+            ])
+            .args([
+                "-vf",
+                "pad=ceil(iw/2)*2:ceil(ih/2)*2",
+                "-pix_fmt",
+                "yuv420p",
+                "-f",
+                "mp4",
+            ])
+            .arg(&tmp)
+            .stdin(Stdio::piped())
+            .stdout(Stdio::null())
+            .stderr(Stdio::inherit())
+            .spawn()
+            .context("cannot start ffmpeg")?;
+        let piped = match child.stdin.take() {
+            Some(mut stdin) => each_frame(&plan.dir, listed, |img| {
+                stdin
+                    .write_all(img.as_raw())
+                    .context("ffmpeg stopped accepting frames")
+            }),
+            None => Err(anyhow::anyhow!("cannot write to ffmpeg")),
+        };
+        let status = child.wait().context("cannot wait for ffmpeg")?;
+        if piped.is_err() || !status.success() {
+            let _ = fs::remove_file(&tmp);
+            piped?;
+            bail!("ffmpeg failed ({status}) writing {}", path.display());
+        }
+        fs::rename(&tmp, path).with_context(|| format!("cannot write {}", path.display()))?;
+    }
+    Ok(())
 }

@@ -62,7 +62,7 @@ pub fn check_dir(dir: &Path, force: bool, what: &str) -> Result<()> {
 }
 
 /// The status of a run, as `run.json` records it.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, serde::Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum RunStatus {
     /// Outputs are being written and are incomplete.
@@ -171,6 +171,7 @@ pub struct TrajectoryWriter {
     path: PathBuf,
     out: BufWriter<fs::File>,
     line: String,
+    bytes: u64,
 }
 
 impl TrajectoryWriter {
@@ -185,15 +186,49 @@ impl TrajectoryWriter {
             path: path.to_path_buf(),
             out: BufWriter::with_capacity(1 << 20, file),
             line: String::with_capacity(128),
+            bytes: 0,
         };
         writer.write_raw(Self::HEADER.as_bytes())?;
         Ok(writer)
     }
 
+    /// Opens an existing trajectory, cut back to its first `len` bytes, to append to it.
+    pub fn resume(path: &Path, len: u64) -> Result<Self> {
+        let file = fs::OpenOptions::new()
+            .read(true)
+            .write(true)
+            .open(path)
+            .with_context(|| format!("cannot open {}", path.display()))?;
+        let actual = file
+            .metadata()
+            .with_context(|| format!("cannot read {}", path.display()))?
+            .len();
+        if actual < len {
+            bail!(
+                "{} holds {actual} bytes but the checkpoint says {len} were written; it was changed or cut after the checkpoint",
+                path.display()
+            );
+        }
+        file.set_len(len)
+            .with_context(|| format!("cannot truncate {}", path.display()))?;
+        let mut file = file;
+        use std::io::Seek;
+        file.seek(std::io::SeekFrom::End(0))
+            .with_context(|| format!("cannot seek in {}", path.display()))?;
+        Ok(TrajectoryWriter {
+            path: path.to_path_buf(),
+            out: BufWriter::with_capacity(1 << 20, file),
+            line: String::with_capacity(128),
+            bytes: len,
+        })
+    }
+
     fn write_raw(&mut self, bytes: &[u8]) -> Result<()> {
         self.out
             .write_all(bytes)
-            .with_context(|| format!("cannot write {}", self.path.display()))
+            .with_context(|| format!("cannot write {}", self.path.display()))?;
+        self.bytes += bytes.len() as u64;
+        Ok(())
     }
 
     /// Appends one row per agent for `step`.
@@ -214,14 +249,15 @@ impl TrajectoryWriter {
         Ok(())
     }
 
-    /// Flushes and syncs the file.
-    pub fn finish(mut self) -> Result<()> {
+    /// Flushes and syncs the file, and returns its length.
+    pub fn sync(&mut self) -> Result<u64> {
         self.out
             .flush()
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.out
             .get_ref()
             .sync_all()
-            .with_context(|| format!("cannot sync {}", self.path.display()))
+            .with_context(|| format!("cannot sync {}", self.path.display()))?;
+        Ok(self.bytes)
     }
 }

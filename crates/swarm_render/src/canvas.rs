@@ -242,7 +242,7 @@ impl Canvas {
     /// Stamps a filled triangle with antialiased edges (vertices in pixels, either winding).
     pub fn triangle(&mut self, p: [DVec2; 3], color: Rgb, opacity: f32) {
         let area = (p[1] - p[0]).perp_dot(p[2] - p[0]);
-        if area.abs() < 1e-12 {
+        if !area.is_finite() || area.abs() < 1e-12 {
             return;
         }
         let sign = area.signum();
@@ -379,8 +379,20 @@ impl Mask {
         &self.data
     }
 
+    /// Replaces the coverage with `bytes`; false, changing nothing, when the size differs.
+    pub fn restore(&mut self, bytes: &[u8]) -> bool {
+        if bytes.len() != self.data.len() {
+            return false;
+        }
+        self.data.copy_from_slice(bytes);
+        true
+    }
+
     /// Adds a round dot of `radius` pixels at `centre` with peak coverage `opacity`.
     pub fn dot(&mut self, centre: DVec2, radius: f64, opacity: f32) {
+        if !(centre.is_finite() && radius.is_finite()) {
+            return;
+        }
         let (i0, i1) = Canvas::span(centre.x, radius, self.width);
         let (j0, j1) = Canvas::span(centre.y, radius, self.height);
         for j in j0..j1 {

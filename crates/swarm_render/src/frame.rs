@@ -19,7 +19,7 @@ pub const FULL_LOOK_LIMIT: usize = 2000;
 pub const START_MARKER_LIMIT: usize = 50;
 
 /// How vehicles are drawn.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum Style {
     /// The seed's look: body circle, two black wheels, two red sensors.
     Full,
@@ -42,7 +42,7 @@ impl Style {
 }
 
 /// What a frame shows and how large it is.
-#[derive(Clone, Debug, PartialEq)]
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct RenderSettings {
     /// Width in pixels.
     pub width: u32,
@@ -218,6 +218,20 @@ impl Renderer {
         let (radius, opacity) = self.trail_dot;
         for pose in poses {
             mask.dot(self.shared.view.to_pixel(pose.position), radius, opacity);
+        }
+    }
+
+    /// The trail layer's coverage bytes, row by row, when trails are drawn.
+    pub fn trail_bytes(&self) -> Option<&[u8]> {
+        self.trails.as_ref().map(Mask::as_raw)
+    }
+
+    /// Replaces the trail layer, as saved by [`Renderer::trail_bytes`]. Returns false, and
+    /// changes nothing, when the bytes do not fit this renderer.
+    pub fn restore_trails(&mut self, bytes: &[u8]) -> bool {
+        match &mut self.trails {
+            Some(mask) => mask.restore(bytes),
+            None => false,
         }
     }
 
