@@ -222,6 +222,9 @@ fn a_directory_with_results_is_refused_without_force() {
 fn validate_accepts_every_scenario() {
     for entry in fs::read_dir(root().join("scenarios")).unwrap() {
         let path = entry.unwrap().path();
+        if path.extension().is_none_or(|e| e != "ron") {
+            continue;
+        }
         let out = swarm_ok(["validate".as_ref(), path.as_os_str()]);
         assert!(String::from_utf8_lossy(&out.stdout).contains("ok"));
     }

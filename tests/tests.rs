@@ -8,4 +8,5 @@ mod cli;
 mod render;
 mod resume;
 mod seed;
+mod sweep;
 mod util;

@@ -52,6 +52,19 @@ pub enum Command {
         #[arg(long, default_value = "1200x700", value_parser = parse_size)]
         size: (u32, u32),
     },
+    /// Run a parameter sweep: locally in parallel, or as a Slurm array job with --slurm.
+    Sweep(SweepArgs),
+    /// Run one run of a sweep (what each Slurm array task does).
+    SweepTask {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// The run's index.
+        #[arg(long)]
+        index: u64,
+        /// Worker threads. Results do not depend on it.
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: Option<u16>,
+    },
     /// Measure speed: frames per second of a scenario run with frames.
     Bench(crate::bench::BenchArgs),
     /// Print a shell completion script.
@@ -114,6 +127,72 @@ pub struct RunArgs {
     pub max_vehicles: u64,
 }
 
+/// Arguments of `swarm sweep`.
+#[derive(Debug, Args, Clone)]
+#[command(args_conflicts_with_subcommands = true, subcommand_negates_reqs = true)]
+pub struct SweepArgs {
+    #[command(subcommand)]
+    pub action: Option<SweepAction>,
+    /// The sweep file (RON).
+    #[arg(required = true)]
+    pub sweep: Option<PathBuf>,
+    /// The sweep directory.
+    #[arg(long, required = true)]
+    pub out: Option<PathBuf>,
+    /// Replace a directory that holds something else.
+    #[arg(long)]
+    pub force: bool,
+    /// Continue the sweep already in the directory, and fail if there is none.
+    #[arg(long)]
+    pub resume: bool,
+    /// Local runs at once [default: all cores].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=4096))]
+    pub jobs: Option<u64>,
+    /// Submit the runs as a Slurm array job instead of running them here.
+    #[arg(long)]
+    pub slurm: bool,
+    /// With --slurm: wait until the array is done, and fail if any run is missing.
+    #[arg(long, requires = "slurm")]
+    pub wait: bool,
+    /// Slurm partition.
+    #[arg(long, requires = "slurm")]
+    pub partition: Option<String>,
+    /// Slurm time limit per task, e.g. 00:10:00.
+    #[arg(long, requires = "slurm")]
+    pub time: Option<String>,
+    /// CPUs per Slurm task.
+    #[arg(long, requires = "slurm", value_parser = clap::value_parser!(u32).range(1..=4096))]
+    pub cpus_per_task: Option<u32>,
+    /// At most this many array tasks at once.
+    #[arg(long, requires = "slurm", value_parser = clap::value_parser!(u32).range(1..))]
+    pub throttle: Option<u32>,
+}
+
+/// Subcommands of `swarm sweep`.
+#[derive(Debug, Subcommand, Clone)]
+pub enum SweepAction {
+    /// Gather every run's metrics into DIR/summary.csv and plot one against a parameter.
+    Collect {
+        /// The sweep directory.
+        dir: PathBuf,
+        /// The metric to plot: final_distance, mean_distance, mean_speed or time_near.
+        #[arg(long, default_value = "mean_distance")]
+        metric: String,
+        /// The parameter on the x axis [default: the first].
+        #[arg(long)]
+        param: Option<String>,
+        /// Distance to a source that counts as near, for time_near.
+        #[arg(long, default_value_t = 0.1)]
+        near: f64,
+        /// The CSV to write [default: DIR/summary.csv].
+        #[arg(short, long)]
+        output: Option<PathBuf>,
+        /// The plot to write [default: DIR/summary.png].
+        #[arg(long)]
+        plot: Option<PathBuf>,
+    },
+}
+
 /// The largest frame side in pixels.
 pub const MAX_FRAME_SIDE: u32 = 8192;
 
@@ -166,6 +245,52 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             output,
             size,
         } => crate::plot::plot(&run_dir, output.as_deref(), size, verbosity),
+        Command::Sweep(args) => match args.action {
+            Some(SweepAction::Collect {
+                dir,
+                metric,
+                param,
+                near,
+                output,
+                plot,
+            }) => {
+                let opts = crate::sweep::CollectOptions {
+                    dir,
+                    metric,
+                    param,
+                    near,
+                    output,
+                    plot,
+                };
+                crate::sweep::collect(&opts, verbosity)
+            }
+            None => {
+                let (Some(sweep), Some(out)) = (args.sweep, args.out) else {
+                    anyhow::bail!("swarm sweep needs a sweep file and --out DIR");
+                };
+                let opts = crate::sweep::SweepOptions {
+                    sweep,
+                    out,
+                    force: args.force,
+                    resume: args.resume,
+                    jobs: args.jobs.map(|j| j as usize),
+                    slurm: args.slurm,
+                    wait: args.wait,
+                    slurm_settings: swarm_scenario::RawSlurm {
+                        partition: args.partition,
+                        time: args.time,
+                        cpus_per_task: args.cpus_per_task,
+                        throttle: args.throttle,
+                    },
+                };
+                crate::sweep::sweep(&opts, verbosity)
+            }
+        },
+        Command::SweepTask {
+            dir,
+            index,
+            threads,
+        } => crate::sweep::task(&dir, index, threads, verbosity),
         Command::Bench(args) => crate::bench::bench(&args, verbosity),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "swarm", &mut std::io::stdout());

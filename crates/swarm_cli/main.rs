@@ -8,6 +8,7 @@ mod output;
 mod plot;
 mod run;
 mod signals;
+mod sweep;
 
 use std::process::ExitCode;
 

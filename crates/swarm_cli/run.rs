@@ -207,7 +207,7 @@ pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<
 }
 
 /// Runs `plan` from step 0 or from `resume` to its final step.
-fn execute(
+pub(crate) fn execute(
     plan: &RunPlan,
     scenario: &Scenario,
     scenario_sha256: String,

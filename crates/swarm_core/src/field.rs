@@ -5,6 +5,7 @@ use serde::{Deserialize, Serialize};
 
 /// The shape of one source's field as a function of the distance `d` to it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum FieldShape {
     /// `amplitude * exp(-sigma * d^2)`, the seed's field.
     Gaussian {

@@ -63,6 +63,7 @@ pub struct SimClock {
 
 /// How a sensor's reading is turned into motor drive along one connection.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
 pub enum Response {
     /// `s`: the drive follows the reading (excitatory).
     Linear,

@@ -286,3 +286,133 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
     }
     Ok(Canvas::from_raw(width, height, buffer))
 }
+
+/// A metric against a parameter: every run as a point, and the mean of the runs at each
+/// parameter value with bars of ± one standard deviation across them.
+///
+/// `labels`, when given, names the x positions 0, 1, 2, … (for parameters that are not
+/// numbers).
+pub fn plot_metric(
+    points: &[(f64, f64)],
+    labels: Option<&[String]>,
+    x_name: &str,
+    y_name: &str,
+    title: &str,
+    width: u32,
+    height: u32,
+) -> Result<Canvas, PlotError> {
+    let finite: Vec<(f64, f64)> = points
+        .iter()
+        .copied()
+        .filter(|(x, y)| x.is_finite() && y.is_finite())
+        .collect();
+    if finite.is_empty() {
+        return Err(PlotError::Empty);
+    }
+    static REGISTER: std::sync::Once = std::sync::Once::new();
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            crate::text::FONT_BYTES,
+        );
+    });
+    // Group by x value, in order.
+    let mut groups: Vec<(f64, Vec<f64>)> = Vec::new();
+    let mut sorted = finite.clone();
+    sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
+    for (x, y) in sorted {
+        match groups.last_mut() {
+            Some((gx, ys)) if *gx == x => ys.push(y),
+            _ => groups.push((x, vec![y])),
+        }
+    }
+    let stats: Vec<(f64, f64, f64)> = groups
+        .iter()
+        .map(|(x, ys)| {
+            let n = ys.len() as f64;
+            let mean = ys.iter().sum::<f64>() / n;
+            let var = ys.iter().map(|y| (y - mean).powi(2)).sum::<f64>() / n;
+            (*x, mean, var.sqrt())
+        })
+        .collect();
+    let (x0, x1) = (groups[0].0, groups[groups.len() - 1].0);
+    let pad = if x1 > x0 { 0.05 * (x1 - x0) } else { 0.5 };
+    let y_lo = finite
+        .iter()
+        .map(|p| p.1)
+        .chain(stats.iter().map(|s| s.1 - s.2))
+        .fold(f64::INFINITY, f64::min);
+    let y_hi = finite
+        .iter()
+        .map(|p| p.1)
+        .chain(stats.iter().map(|s| s.1 + s.2))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let ypad = if y_hi > y_lo {
+        0.08 * (y_hi - y_lo)
+    } else {
+        0.5
+    };
+
+    let mut buffer = vec![255u8; width as usize * height as usize * 3];
+    {
+        let root = BitMapBackend::with_buffer(&mut buffer, (width, height)).into_drawing_area();
+        root.fill(&WHITE).map_err(err)?;
+        let mut chart = ChartBuilder::on(&root)
+            .caption(title, ("sans-serif", 20))
+            .margin(14)
+            .x_label_area_size(40)
+            .y_label_area_size(60)
+            .build_cartesian_2d((x0 - pad)..(x1 + pad), (y_lo - ypad)..(y_hi + ypad))
+            .map_err(err)?;
+        let label_of = |v: &f64| match labels {
+            Some(names) => {
+                let k = v.round();
+                if (v - k).abs() < 1e-9 && k >= 0.0 {
+                    names.get(k as usize).cloned().unwrap_or_default()
+                } else {
+                    String::new()
+                }
+            }
+            None => format!("{v}"),
+        };
+        chart
+            .configure_mesh()
+            .x_desc(x_name)
+            .y_desc(y_name)
+            .x_label_formatter(&label_of)
+            .draw()
+            .map_err(err)?;
+        let blue = rgb(color::kind_color(0));
+        chart
+            .draw_series(
+                finite
+                    .iter()
+                    .map(|(x, y)| Circle::new((*x, *y), 3, blue.mix(0.5).filled())),
+            )
+            .map_err(err)?
+            .label("each run")
+            .legend(move |(x, y)| Circle::new((x + 9, y), 3, blue.mix(0.5).filled()));
+        chart
+            .draw_series(stats.iter().map(|(x, m, s)| {
+                ErrorBar::new_vertical(*x, m - s, *m, m + s, BLACK.stroke_width(2), 8)
+            }))
+            .map_err(err)?;
+        chart
+            .draw_series(LineSeries::new(
+                stats.iter().map(|(x, m, _)| (*x, *m)),
+                BLACK.stroke_width(2),
+            ))
+            .map_err(err)?
+            .label("mean ± 1 sd over replicates")
+            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
+        chart
+            .configure_series_labels()
+            .background_style(WHITE.mix(0.85))
+            .border_style(BLACK)
+            .draw()
+            .map_err(err)?;
+        root.present().map_err(err)?;
+    }
+    Ok(Canvas::from_raw(width, height, buffer))
+}

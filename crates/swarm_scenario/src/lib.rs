@@ -27,17 +27,24 @@ mod kinds;
 mod load;
 mod overrides;
 mod raw;
+mod sweep;
 mod validate;
 
 pub use error::ScenarioError;
 pub use kinds::{KIND_NAMES, KindPreset, preset};
-pub use load::{MAX_NESTING, MAX_SCENARIO_BYTES, parse_scenario, read_scenario_file, to_ron};
+pub use load::{
+    MAX_NESTING, MAX_SCENARIO_BYTES, parse_ron, parse_scenario, read_scenario_file, to_ron,
+};
 pub use overrides::{Override, apply_overrides};
 pub use raw::{
     RawPoint, RawPose, RawRect, RawRender, RawScenario, RawSource, RawVehicles, RawWorld,
     RenderStyle,
 };
+pub use sweep::{
+    MAX_SWEEP_RUNS, RawParameter, RawRange, RawSlurm, RawSweep, Sweep, SweepBase, SweepOverride,
+    SweepRun, SweepValue, load_sweep, parse_sweep, run_scenario,
+};
 pub use validate::{
-    DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_STEPS, Scenario, agent_rng,
-    human_bytes, load, validate,
+    DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_STEPS, MAX_VEHICLE_ENTRIES,
+    Scenario, agent_rng, derive_seed, human_bytes, load, validate,
 };

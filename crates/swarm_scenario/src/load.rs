@@ -58,6 +58,15 @@ pub fn read_scenario_file(path: &Path) -> Result<Vec<u8>, ScenarioError> {
 
 /// Parses scenario bytes; `path` only names the source in errors.
 pub fn parse_scenario(path: &Path, bytes: &[u8]) -> Result<RawScenario, ScenarioError> {
+    parse_ron(path, bytes)
+}
+
+/// Parses RON text into any strict type, with the checks and error positions of
+/// [`parse_scenario`].
+pub fn parse_ron<T: serde::de::DeserializeOwned>(
+    path: &Path,
+    bytes: &[u8],
+) -> Result<T, ScenarioError> {
     let text = std::str::from_utf8(bytes).map_err(|e| {
         let (line, col) = line_col(&bytes[..e.valid_up_to()]);
         ScenarioError::NotUtf8 {
@@ -90,7 +99,7 @@ pub fn parse_scenario(path: &Path, bytes: &[u8]) -> Result<RawScenario, Scenario
     let options = ron_options();
     let mut de = ron::Deserializer::from_str_with_options(text, &options)
         .map_err(|e| parse_error(e, String::new()))?;
-    let raw: RawScenario = serde_path_to_error::deserialize(&mut de).map_err(|e| {
+    let raw: T = serde_path_to_error::deserialize(&mut de).map_err(|e| {
         let field = e.path().to_string();
         let spanned = de.span_error(e.into_inner());
         parse_error(spanned, field)

@@ -47,6 +47,20 @@ impl Override {
         })
     }
 
+    /// An override of `path` with a value already in the tree's form, described by `spec`.
+    pub fn with_value(path: &str, value: Value, spec: String) -> Result<Self, ScenarioError> {
+        let path = parse_path(path.trim()).map_err(|message| ScenarioError::Override {
+            spec: spec.clone(),
+            message,
+        })?;
+        Ok(Override { spec, path, value })
+    }
+
+    /// Parses a value written as on the command line (`0.5`, `Torus`, `Gaussian(sigma: 1)`).
+    pub fn parse_value(text: &str) -> Result<Value, String> {
+        parse_value(text.trim())
+    }
+
     /// The override's path as written.
     pub fn path_string(&self) -> String {
         let mut out = String::new();
@@ -96,35 +110,162 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, String> {
 }
 
 fn parse_value(text: &str) -> Result<Value, String> {
-    if text.is_empty() {
-        return Err("the value is empty".to_string());
+    let mut parser = ValueParser {
+        text,
+        pos: 0,
+        depth: 0,
+    };
+    let value = parser.value()?;
+    parser.skip_space();
+    if parser.pos != text.len() {
+        return Err(format!(
+            "unexpected `{}` after the value",
+            &text[parser.pos..]
+        ));
     }
-    if let Ok(i) = text.parse::<u64>() {
-        return Ok(Value::from(i));
+    Ok(value)
+}
+
+/// The deepest nesting a `--set` value may have.
+const MAX_VALUE_DEPTH: usize = 16;
+
+/// A small parser for `--set` values: numbers, booleans, strings, variant names, and
+/// structures written as in RON: `(x: 1.0, y: 2.0)`, `Gaussian(sigma: 0.5)`, `[1, 2]`.
+struct ValueParser<'a> {
+    text: &'a str,
+    pos: usize,
+    depth: usize,
+}
+
+impl ValueParser<'_> {
+    fn rest(&self) -> &str {
+        &self.text[self.pos..]
     }
-    if let Ok(i) = text.parse::<i64>() {
-        return Ok(Value::from(i));
+
+    fn skip_space(&mut self) {
+        let trimmed = self.rest().trim_start();
+        self.pos = self.text.len() - trimmed.len();
     }
-    if let Ok(f) = text.parse::<f64>() {
-        if !f.is_finite() {
-            return Err(format!("`{text}` is not a finite number"));
+
+    fn eat(&mut self, c: char) -> bool {
+        self.skip_space();
+        if self.rest().starts_with(c) {
+            self.pos += c.len_utf8();
+            true
+        } else {
+            false
         }
-        return Ok(Value::from(f));
     }
-    match text {
-        "true" => return Ok(Value::Bool(true)),
-        "false" => return Ok(Value::Bool(false)),
-        _ => {}
+
+    fn ident(&mut self) -> Option<String> {
+        self.skip_space();
+        let len = self
+            .rest()
+            .find(|c: char| !(c.is_ascii_alphanumeric() || c == '_'))
+            .unwrap_or(self.rest().len());
+        if len == 0 || self.rest().starts_with(|c: char| c.is_ascii_digit()) {
+            return None;
+        }
+        let id = self.rest()[..len].to_string();
+        self.pos += len;
+        Some(id)
     }
-    if let Some(inner) = text.strip_prefix('"').and_then(|t| t.strip_suffix('"')) {
-        return Ok(Value::String(inner.to_string()));
+
+    fn value(&mut self) -> Result<Value, String> {
+        self.depth += 1;
+        if self.depth > MAX_VALUE_DEPTH {
+            return Err(format!(
+                "the value nests deeper than {MAX_VALUE_DEPTH} levels"
+            ));
+        }
+        let res = self.value_inner();
+        self.depth -= 1;
+        res
     }
-    if text.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-        return Ok(Value::String(text.to_string()));
+
+    fn value_inner(&mut self) -> Result<Value, String> {
+        self.skip_space();
+        if self.rest().is_empty() {
+            return Err("the value is empty".to_string());
+        }
+        if self.eat('"') {
+            let end = self.rest().find('"').ok_or("unclosed string")?;
+            let s = self.rest()[..end].to_string();
+            self.pos += end + 1;
+            return Ok(Value::String(s));
+        }
+        if self.eat('[') {
+            let mut items = Vec::new();
+            while !self.eat(']') {
+                items.push(self.value()?);
+                if !self.eat(',') && !self.rest().trim_start().starts_with(']') {
+                    return Err("expected `,` or `]` in a list".to_string());
+                }
+            }
+            return Ok(Value::Array(items));
+        }
+        if self.rest().starts_with('(') {
+            return self.fields();
+        }
+        if let Some(id) = self.ident() {
+            return match id.as_str() {
+                "true" => Ok(Value::Bool(true)),
+                "false" => Ok(Value::Bool(false)),
+                "NaN" | "inf" => Err(format!("`{id}` is not a finite number")),
+                _ if self.rest().trim_start().starts_with('(') => {
+                    let inner = self.fields()?;
+                    let mut map = serde_json::Map::new();
+                    map.insert(id, inner);
+                    Ok(Value::Object(map))
+                }
+                _ => Ok(Value::String(id)),
+            };
+        }
+        let len = self
+            .rest()
+            .find(|c: char| !(c.is_ascii_alphanumeric() || matches!(c, '.' | '-' | '+' | '_')))
+            .unwrap_or(self.rest().len());
+        let word = &self.rest()[..len];
+        let number = if let Ok(i) = word.parse::<u64>() {
+            Value::from(i)
+        } else if let Ok(i) = word.parse::<i64>() {
+            Value::from(i)
+        } else if let Ok(f) = word.parse::<f64>() {
+            if !f.is_finite() {
+                return Err(format!("`{word}` is not a finite number"));
+            }
+            Value::from(f)
+        } else {
+            return Err(format!(
+                "`{}` is not a number, boolean, string, variant name or structure",
+                self.rest()
+            ));
+        };
+        self.pos += len;
+        Ok(number)
     }
-    Err(format!(
-        "`{text}` is not a number, boolean, string or variant name"
-    ))
+
+    /// `(name: value, …)`.
+    fn fields(&mut self) -> Result<Value, String> {
+        if !self.eat('(') {
+            return Err("expected `(`".to_string());
+        }
+        let mut map = serde_json::Map::new();
+        while !self.eat(')') {
+            let key = self
+                .ident()
+                .ok_or_else(|| format!("expected a field name at `{}`", self.rest()))?;
+            if !self.eat(':') {
+                return Err(format!("expected `:` after `{key}`"));
+            }
+            let value = self.value()?;
+            map.insert(key, value);
+            if !self.eat(',') && !self.rest().trim_start().starts_with(')') {
+                return Err("expected `,` or `)` between fields".to_string());
+            }
+        }
+        Ok(Value::Object(map))
+    }
 }
 
 /// Applies overrides in order.
@@ -170,6 +311,25 @@ fn locate<'a>(tree: &'a mut Value, path: &[Segment]) -> Result<&'a mut Value, St
             Segment::Field(name) => {
                 if node.is_null() {
                     *node = Value::Object(Default::default());
+                }
+                // An enum variant with fields is one key, its name, holding the fields; a
+                // path may name a field of the variant directly, as in `field.sigma`.
+                let variant = node.as_object().is_some_and(|map| {
+                    map.len() == 1
+                        && !map.contains_key(name)
+                        && map
+                            .keys()
+                            .all(|k| k.starts_with(|c: char| c.is_ascii_uppercase()))
+                        && map.values().all(Value::is_object)
+                });
+                if variant {
+                    node = match node {
+                        Value::Object(map) => match map.values_mut().next() {
+                            Some(inner) => inner,
+                            None => return Err(format!("{here} is empty")),
+                        },
+                        _ => return Err(format!("{here} has no fields")),
+                    };
                 }
                 let map = node
                     .as_object_mut()
@@ -220,5 +380,56 @@ mod tests {
         assert!(Override::parse("x=NaN").is_err());
         assert!(Override::parse("x=inf").is_err());
         assert!(Override::parse(".x=1").is_err());
+        let ov = Override::parse("sources[0].field=Gaussian(sigma: 0.5)").unwrap();
+        assert_eq!(ov.value, serde_json::json!({"Gaussian": {"sigma": 0.5}}));
+        let ov =
+            Override::parse("world=(min: (x: 0, y: -1.5), max: (x: 2, y: 2), boundary: Torus)")
+                .unwrap();
+        assert_eq!(ov.value["min"]["y"], Value::from(-1.5));
+        assert_eq!(
+            Override::parse("a=[1, 2,]").unwrap().value,
+            serde_json::json!([1, 2])
+        );
+        for bad in [
+            "x=(a: 1",
+            "x=Gaussian(sigma 1)",
+            "x=1 2",
+            "x=\"open",
+            "x=[1",
+            &format!("x={}", "[".repeat(40)),
+        ] {
+            assert!(Override::parse(bad).is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn a_path_may_reach_into_an_enum_variant() {
+        let text = "(steps: 1, seed: 0, sources: [(position: (x: 0.0, y: 0.0), field: Gaussian(sigma: 0.1))], vehicles: [])";
+        let raw = crate::parse_scenario(std::path::Path::new("t.ron"), text.as_bytes()).unwrap();
+        let changed = apply_overrides(
+            &raw,
+            &[Override::parse("sources[0].field.sigma=0.5").unwrap()],
+        )
+        .unwrap();
+        assert_eq!(
+            changed.sources[0].field,
+            swarm_core::FieldShape::Gaussian { sigma: 0.5 }
+        );
+        let changed = apply_overrides(
+            &raw,
+            &[Override::parse("sources[0].field=InverseSquare(core: 0.2)").unwrap()],
+        )
+        .unwrap();
+        assert_eq!(
+            changed.sources[0].field,
+            swarm_core::FieldShape::InverseSquare { core: 0.2 }
+        );
+        assert!(
+            apply_overrides(
+                &raw,
+                &[Override::parse("sources[0].field.core=0.5").unwrap()]
+            )
+            .is_err()
+        );
     }
 }

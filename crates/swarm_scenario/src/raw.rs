@@ -106,6 +106,9 @@ pub struct RawVehicles {
     /// A group's common heading; uniform in [0, 2π) by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading: Option<f64>,
+    /// The sensor gain `k` of these vehicles; the kind's own (10, the seed's) by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
 }
 
 /// An axis-aligned rectangle.

@@ -132,6 +132,11 @@ pub fn agent_rng(seed: u64, id: u64) -> Pcg64Mcg {
     ))
 }
 
+/// The seed of run `index` of a sweep whose seed is `seed`.
+pub fn derive_seed(seed: u64, index: u64) -> u64 {
+    splitmix64(seed ^ splitmix64(index.wrapping_add(0x5357_4545_5000)))
+}
+
 fn splitmix64(mut z: u64) -> u64 {
     z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
     z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
@@ -177,6 +182,9 @@ impl Checker<'_> {
     }
 }
 
+/// The most entries `vehicles` may have (each group counts once, whatever its `count`).
+pub const MAX_VEHICLE_ENTRIES: usize = 10_000;
+
 /// Validates a scenario; `path` names it in errors.
 pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenario, ScenarioError> {
     let ck = Checker { path };
@@ -220,14 +228,30 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
     if raw.vehicles.is_empty() {
         return Err(ck.err("vehicles", "the scenario has no vehicles"));
     }
+    if raw.vehicles.len() > MAX_VEHICLE_ENTRIES {
+        return Err(ck.err(
+            "vehicles",
+            format!(
+                "{} entries is more than the limit of {MAX_VEHICLE_ENTRIES}; write large populations as groups with `count`",
+                raw.vehicles.len()
+            ),
+        ));
+    }
     let mut kinds: Vec<swarm_core::VehicleParams> = Vec::new();
     let mut entries = Vec::with_capacity(raw.vehicles.len());
     let mut n_agents: u64 = 0;
     for (i, v) in raw.vehicles.iter().enumerate() {
         let at = format!("vehicles[{i}]");
         let body = match preset(&v.kind) {
-            Some(KindPreset::Vehicle(params)) => {
-                let idx = match kinds.iter().position(|k| k.name == params.name) {
+            Some(KindPreset::Vehicle(mut params)) => {
+                if let Some(gain) = v.gain {
+                    let gain = ck.finite(&format!("{at}.gain"), gain)?;
+                    for sensor in &mut params.sensors {
+                        sensor.gain = gain;
+                    }
+                }
+                // Entries with the same kind and gain share one entry of the kind table.
+                let idx = match kinds.iter().position(|k| *k == params) {
                     Some(idx) => idx,
                     None => {
                         kinds.push(params);
@@ -236,7 +260,15 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
                 };
                 AgentBody::Vehicle(KindIndex(idx as u16))
             }
-            Some(KindPreset::Gradient(follower)) => AgentBody::Gradient(follower),
+            Some(KindPreset::Gradient(follower)) => {
+                if v.gain.is_some() {
+                    return Err(ck.err(
+                        format!("{at}.gain"),
+                        "a point agent (kind \"gradient\") has no sensors, so no gain",
+                    ));
+                }
+                AgentBody::Gradient(follower)
+            }
             None => {
                 return Err(ck.err(
                     format!("{at}.kind"),

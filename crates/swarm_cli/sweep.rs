@@ -1,0 +1,765 @@
+//! `swarm sweep`, `swarm sweep-task` and `swarm sweep collect`: many runs of one study,
+//! on the local cores or as a Slurm array job, and their summary.
+
+use std::collections::BTreeMap;
+use std::fs;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, ExitCode, Stdio};
+use std::time::{Duration, Instant};
+
+use anyhow::{Context, Result, bail};
+use serde::{Deserialize, Serialize};
+use swarm_scenario::{Limits, RawSlurm, SweepRun, SweepValue};
+
+use crate::checkpoint::{CHECKPOINT_FILE, RunPlan};
+use crate::cli::Verbosity;
+use crate::output::{is_nonempty_dir, sha256_hex, write_atomic};
+use crate::run::{available_memory, execute};
+
+/// `DIR/sweep.json`: the expanded sweep, which every task reads.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SweepIndex {
+    /// The version of swarm that expanded it.
+    pub swarm_version: String,
+    /// The sweep file's name.
+    pub sweep_file: String,
+    /// The sha256 of the base scenario, `DIR/base.ron`.
+    pub base_sha256: String,
+    /// The sweep's seed.
+    pub seed: u64,
+    /// Runs per combination.
+    pub replicates: u32,
+    /// The parameter paths.
+    pub parameters: Vec<String>,
+    /// Trajectory interval of every run.
+    pub record_every: u64,
+    /// Checkpoint interval of every run.
+    pub checkpoint_every: Option<u64>,
+    /// Every run, with its directory.
+    pub runs: Vec<IndexedRun>,
+}
+
+/// One run as `sweep.json` lists it.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct IndexedRun {
+    /// The run directory, relative to the sweep directory.
+    pub dir: String,
+    /// The run.
+    #[serde(flatten)]
+    pub run: SweepRun,
+}
+
+impl SweepIndex {
+    fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join("sweep.json");
+        let bytes = fs::read(&path).with_context(|| {
+            format!(
+                "{} is not a sweep directory: cannot read sweep.json",
+                dir.display()
+            )
+        })?;
+        serde_json::from_slice(&bytes).with_context(|| format!("{} is damaged", path.display()))
+    }
+
+    /// Everything that decides the runs' outputs, to tell whether a directory holds the same
+    /// sweep.
+    fn same_study(&self, other: &SweepIndex) -> bool {
+        self.base_sha256 == other.base_sha256
+            && self.runs == other.runs
+            && self.record_every == other.record_every
+            && self.checkpoint_every == other.checkpoint_every
+    }
+}
+
+/// Arguments of `swarm sweep SWEEP --out DIR`.
+#[derive(Debug, Clone)]
+pub struct SweepOptions {
+    /// The sweep file.
+    pub sweep: PathBuf,
+    /// The sweep directory.
+    pub out: PathBuf,
+    /// Replace a directory holding another sweep.
+    pub force: bool,
+    /// Only continue the sweep already in the directory.
+    pub resume: bool,
+    /// Local runs at once.
+    pub jobs: Option<usize>,
+    /// Submit to Slurm instead of running locally.
+    pub slurm: bool,
+    /// Block until the Slurm array is done.
+    pub wait: bool,
+    /// Slurm settings from flags, over the sweep file's.
+    pub slurm_settings: RawSlurm,
+}
+
+fn run_complete(run_dir: &Path) -> bool {
+    fs::read(run_dir.join("run.json"))
+        .ok()
+        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+        .is_some_and(|m| m["status"] == "complete")
+}
+
+fn missing_runs(dir: &Path, index: &SweepIndex) -> Vec<u64> {
+    index
+        .runs
+        .iter()
+        .filter(|r| !run_complete(&dir.join(&r.dir)))
+        .map(|r| r.run.index)
+        .collect()
+}
+
+/// `swarm sweep`.
+pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
+    let started = Instant::now();
+    let limits = Limits {
+        max_vehicles: swarm_scenario::DEFAULT_MAX_VEHICLES,
+        available_memory: available_memory(),
+    };
+    let sweep = swarm_scenario::load_sweep(&opts.sweep, limits)?;
+    if opts.slurm {
+        check_slurm()?;
+    }
+    let dir = std::path::absolute(&opts.out)
+        .with_context(|| format!("cannot resolve {}", opts.out.display()))?;
+    let index = SweepIndex {
+        swarm_version: env!("CARGO_PKG_VERSION").to_string(),
+        sweep_file: opts
+            .sweep
+            .file_name()
+            .map_or_else(String::new, |n| n.to_string_lossy().into_owned()),
+        base_sha256: sha256_hex(&sweep.base_text),
+        seed: sweep.raw.seed,
+        replicates: sweep.raw.replicates,
+        parameters: sweep.parameters.clone(),
+        record_every: sweep.raw.record_every.unwrap_or(1),
+        checkpoint_every: sweep.raw.checkpoint_every,
+        runs: sweep
+            .runs
+            .iter()
+            .map(|r| IndexedRun {
+                dir: format!("runs/{}", r.index),
+                run: r.clone(),
+            })
+            .collect(),
+    };
+
+    // A directory holding this same sweep is continued; anything else needs --force.
+    let existing = dir
+        .join("sweep.json")
+        .exists()
+        .then(|| SweepIndex::read(&dir));
+    match existing {
+        Some(Ok(old)) if old.same_study(&index) => {
+            if verbosity == Verbosity::Verbose {
+                eprintln!("{}: continuing the sweep already there", dir.display());
+            }
+        }
+        Some(_) if !opts.force => bail!(
+            "{} holds a different sweep (or a damaged sweep.json); pass --force to replace it",
+            dir.display()
+        ),
+        None if opts.resume => bail!("{} holds no sweep to resume", dir.display()),
+        None if is_nonempty_dir(&dir)? && !opts.force => bail!(
+            "{} already holds files; pass --force to replace them, or choose another directory",
+            dir.display()
+        ),
+        _ => {
+            if dir.exists() && opts.force {
+                fs::remove_dir_all(&dir)
+                    .with_context(|| format!("cannot clear {}", dir.display()))?;
+            }
+        }
+    }
+    for sub in ["runs", "logs"] {
+        fs::create_dir_all(dir.join(sub))
+            .with_context(|| format!("cannot create {}", dir.join(sub).display()))?;
+    }
+    write_atomic(&dir.join("base.ron"), &sweep.base_text)?;
+    let sweep_bytes =
+        fs::read(&opts.sweep).with_context(|| format!("cannot read {}", opts.sweep.display()))?;
+    write_atomic(&dir.join("sweep.ron"), &sweep_bytes)?;
+    let mut text = serde_json::to_string_pretty(&index).context("cannot encode sweep.json")?;
+    text.push('\n');
+    write_atomic(&dir.join("sweep.json"), text.as_bytes())?;
+
+    let missing = missing_runs(&dir, &index);
+    let total = index.runs.len();
+    if missing.is_empty() {
+        if verbosity != Verbosity::Quiet {
+            eprintln!("all {total} runs of {} are complete", dir.display());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    if verbosity != Verbosity::Quiet && missing.len() < total {
+        eprintln!(
+            "{} of {total} runs are complete; running the other {}",
+            total - missing.len(),
+            missing.len()
+        );
+    }
+    if opts.slurm {
+        let mut settings = sweep.raw.slurm.clone().unwrap_or_default();
+        let flags = &opts.slurm_settings;
+        settings.partition = flags.partition.clone().or(settings.partition);
+        settings.time = flags.time.clone().or(settings.time);
+        settings.cpus_per_task = flags.cpus_per_task.or(settings.cpus_per_task);
+        settings.throttle = flags.throttle.or(settings.throttle);
+        let job = submit(&dir, &missing, &settings, verbosity)?;
+        if !opts.wait {
+            return Ok(ExitCode::SUCCESS);
+        }
+        wait_for_job(&job)?;
+    } else {
+        let jobs = opts
+            .jobs
+            .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
+        run_local(&dir, &missing, jobs.max(1), verbosity)?;
+    }
+    let still = missing_runs(&dir, &index);
+    if !still.is_empty() {
+        bail!(
+            "{} of {total} runs did not complete ({}); their logs are in {}; run the same command again to finish them",
+            still.len(),
+            ranges(&still),
+            dir.join("logs").display()
+        );
+    }
+    if verbosity != Verbosity::Quiet {
+        eprintln!(
+            "{total} runs complete in {:.1} s -> {}",
+            started.elapsed().as_secs_f64(),
+            dir.display()
+        );
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// `0-3,5,7-9`.
+fn ranges(indices: &[u64]) -> String {
+    let mut parts = Vec::new();
+    let mut k = 0;
+    while k < indices.len() {
+        let start = indices[k];
+        let mut end = start;
+        while k + 1 < indices.len() && indices[k + 1] == end + 1 {
+            k += 1;
+            end = indices[k];
+        }
+        parts.push(if start == end {
+            start.to_string()
+        } else {
+            format!("{start}-{end}")
+        });
+        k += 1;
+    }
+    parts.join(",")
+}
+
+fn task_command(dir: &Path, index: u64) -> Result<Command> {
+    let exe = std::env::current_exe().context("cannot find the swarm executable")?;
+    let mut cmd = Command::new(exe);
+    cmd.arg("sweep-task")
+        .arg(dir)
+        .args(["--index", &index.to_string(), "--threads", "1", "-q"]);
+    Ok(cmd)
+}
+
+/// Runs `missing` as child processes, `jobs` at a time.
+fn run_local(dir: &Path, missing: &[u64], jobs: usize, verbosity: Verbosity) -> Result<()> {
+    let bar = (verbosity != Verbosity::Quiet
+        && std::io::IsTerminal::is_terminal(&std::io::stderr()))
+    .then(|| indicatif::ProgressBar::new(missing.len() as u64));
+    let mut queue = missing.iter().copied();
+    let mut running: Vec<(u64, Child)> = Vec::new();
+    loop {
+        while running.len() < jobs {
+            let Some(index) = queue.next() else { break };
+            let log = fs::File::create(dir.join("logs").join(format!("{index}.log")))
+                .with_context(|| format!("cannot create the log of run {index}"))?;
+            let child = task_command(dir, index)?
+                .stdout(Stdio::null())
+                .stderr(log)
+                .spawn()
+                .context("cannot start a sweep task")?;
+            running.push((index, child));
+        }
+        if running.is_empty() {
+            break;
+        }
+        let mut k = 0;
+        let mut finished = false;
+        while k < running.len() {
+            if running[k]
+                .1
+                .try_wait()
+                .context("cannot wait for a sweep task")?
+                .is_some()
+            {
+                running.swap_remove(k);
+                finished = true;
+                if let Some(bar) = &bar {
+                    bar.inc(1);
+                }
+            } else {
+                k += 1;
+            }
+        }
+        if !finished {
+            std::thread::sleep(Duration::from_millis(5));
+        }
+    }
+    if let Some(bar) = bar {
+        bar.finish_and_clear();
+    }
+    Ok(())
+}
+
+fn check_slurm() -> Result<()> {
+    let ok = Command::new("sbatch")
+        .arg("--version")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .status()
+        .is_ok_and(|s| s.success());
+    if !ok {
+        bail!(
+            "--slurm needs Slurm's `sbatch` on PATH, and it was not found; run without --slurm to use the local cores"
+        );
+    }
+    Ok(())
+}
+
+fn shell_quote(text: &str) -> String {
+    format!("'{}'", text.replace('\'', "'\\''"))
+}
+
+/// Writes `DIR/sweep.sbatch` and submits the missing runs as an array; returns the job id.
+fn submit(
+    dir: &Path,
+    missing: &[u64],
+    settings: &RawSlurm,
+    verbosity: Verbosity,
+) -> Result<String> {
+    let exe = std::env::current_exe().context("cannot find the swarm executable")?;
+    let mut script = String::from("#!/bin/sh\n#SBATCH --job-name=swarm-sweep\n");
+    script.push_str(&format!(
+        "#SBATCH --output={}\n",
+        dir.join("logs").join("%a.log").display()
+    ));
+    if let Some(p) = &settings.partition {
+        script.push_str(&format!("#SBATCH --partition={p}\n"));
+    }
+    if let Some(t) = &settings.time {
+        script.push_str(&format!("#SBATCH --time={t}\n"));
+    }
+    let cpus = settings.cpus_per_task.unwrap_or(1).max(1);
+    script.push_str(&format!("#SBATCH --cpus-per-task={cpus}\n"));
+    script.push_str(&format!(
+        "exec {} sweep-task {} --index \"$SLURM_ARRAY_TASK_ID\" --threads {cpus} -q\n",
+        shell_quote(&exe.to_string_lossy()),
+        shell_quote(&dir.to_string_lossy())
+    ));
+    let script_path = dir.join("sweep.sbatch");
+    write_atomic(&script_path, script.as_bytes())?;
+    let mut array = ranges(missing);
+    if let Some(k) = settings.throttle {
+        array.push_str(&format!("%{}", k.max(1)));
+    }
+    let out = Command::new("sbatch")
+        .arg("--parsable")
+        .arg(format!("--array={array}"))
+        .arg(&script_path)
+        .output()
+        .context("cannot run sbatch")?;
+    if !out.status.success() {
+        bail!(
+            "sbatch refused the sweep: {}",
+            String::from_utf8_lossy(&out.stderr).trim()
+        );
+    }
+    let job = String::from_utf8_lossy(&out.stdout)
+        .trim()
+        .split(';')
+        .next()
+        .unwrap_or("")
+        .to_string();
+    if job.is_empty() || !job.chars().all(|c| c.is_ascii_digit()) {
+        bail!(
+            "sbatch printed no job id: {:?}",
+            String::from_utf8_lossy(&out.stdout)
+        );
+    }
+    write_atomic(&dir.join("slurm_job"), format!("{job}\n").as_bytes())?;
+    if verbosity != Verbosity::Quiet {
+        eprintln!(
+            "submitted {} runs as Slurm array job {job} (--array={array})",
+            missing.len()
+        );
+    }
+    Ok(job)
+}
+
+/// Polls `squeue` until the job has left the queue.
+fn wait_for_job(job: &str) -> Result<()> {
+    loop {
+        let out = Command::new("squeue")
+            .args(["-h", "-j", job, "-o", "%i"])
+            .output()
+            .context("cannot run squeue")?;
+        // squeue fails once a finished job is forgotten, and prints nothing once it is done.
+        if !out.status.success() || out.stdout.iter().all(u8::is_ascii_whitespace) {
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+}
+
+/// `swarm sweep-task DIR --index I`: one run of a sweep; a complete run is skipped, an
+/// interrupted one with a checkpoint is resumed, anything else starts again.
+pub fn task(
+    dir: &Path,
+    index: u64,
+    threads: Option<u16>,
+    verbosity: Verbosity,
+) -> Result<ExitCode> {
+    let started = Instant::now();
+    let sweep = SweepIndex::read(dir)?;
+    let Some(entry) = sweep.runs.iter().find(|r| r.run.index == index) else {
+        bail!(
+            "{} has runs 0..{}, not {index}",
+            dir.display(),
+            sweep.runs.len()
+        );
+    };
+    let run_dir =
+        std::path::absolute(dir.join(&entry.dir)).context("cannot resolve the run directory")?;
+    if run_complete(&run_dir) {
+        if verbosity != Verbosity::Quiet {
+            eprintln!("run {index} is already complete");
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    if run_dir.join(CHECKPOINT_FILE).exists() {
+        return crate::run::resume(&run_dir, threads, verbosity);
+    }
+    if run_dir.exists() {
+        fs::remove_dir_all(&run_dir)
+            .with_context(|| format!("cannot clear {}", run_dir.display()))?;
+    }
+    fs::create_dir_all(&run_dir).with_context(|| format!("cannot create {}", run_dir.display()))?;
+    let base_path = dir.join("base.ron");
+    let base_bytes =
+        fs::read(&base_path).with_context(|| format!("cannot read {}", base_path.display()))?;
+    if sha256_hex(&base_bytes) != sweep.base_sha256 {
+        bail!(
+            "{} was changed after the sweep was expanded",
+            base_path.display()
+        );
+    }
+    let base = swarm_scenario::parse_scenario(&base_path, &base_bytes)?;
+    let raw = swarm_scenario::run_scenario(&base, &entry.run)?;
+    let limits = Limits {
+        max_vehicles: swarm_scenario::DEFAULT_MAX_VEHICLES,
+        available_memory: available_memory(),
+    };
+    let scenario = swarm_scenario::validate(&base_path, raw, limits)?;
+    let specs: Vec<String> = entry
+        .run
+        .overrides
+        .iter()
+        .map(|o| format!("{}={}", o.path, o.text))
+        .collect();
+    let copy = format!(
+        "// run {index} of sweep {}: base.ron with {}\n{}",
+        sweep.sweep_file,
+        specs.join(" "),
+        swarm_scenario::to_ron(&scenario.raw)
+    );
+    write_atomic(&run_dir.join("scenario.ron"), copy.as_bytes())?;
+    let plan = RunPlan {
+        scenario_file: format!("base.ron (sweep run {index})"),
+        out_dir: run_dir,
+        steps: scenario.steps(),
+        seed: scenario.seed(),
+        threads,
+        record_every: sweep.record_every,
+        checkpoint_every: sweep.checkpoint_every,
+        overrides: specs,
+        max_vehicles: swarm_scenario::DEFAULT_MAX_VEHICLES,
+        frames: None,
+    };
+    execute(
+        &plan,
+        &scenario,
+        sha256_hex(copy.as_bytes()),
+        None,
+        started,
+        verbosity,
+    )
+}
+
+/// Summary metrics of one run.
+#[derive(Clone, Copy, Debug, Default)]
+struct Metrics {
+    final_distance: f64,
+    mean_distance: f64,
+    mean_speed: f64,
+    time_near: f64,
+}
+
+const METRICS: [&str; 4] = ["final_distance", "mean_distance", "mean_speed", "time_near"];
+
+impl Metrics {
+    fn get(&self, name: &str) -> f64 {
+        match name {
+            "final_distance" => self.final_distance,
+            "mean_distance" => self.mean_distance,
+            "mean_speed" => self.mean_speed,
+            _ => self.time_near,
+        }
+    }
+}
+
+/// Reads a run's trajectory and computes its metrics.
+fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
+    let scenario_path = run_dir.join("scenario.ron");
+    let (_, scenario) =
+        crate::run::load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+    let bounds = scenario.config.bounds;
+    let sources = &scenario.config.sources.0;
+    if sources.is_empty() {
+        bail!(
+            "{}: the metrics need at least one source",
+            scenario_path.display()
+        );
+    }
+    let path = run_dir.join("trajectory.csv");
+    let text =
+        fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
+    let n = scenario.n_agents as usize;
+    let mut last: Vec<Option<(u64, glam::DVec2)>> = vec![None; n];
+    let (mut dist_sum, mut dist_n, mut near_n) = (0.0, 0u64, 0u64);
+    let (mut speed_sum, mut speed_n) = (0.0, 0u64);
+    let size = bounds.size();
+    for (k, line) in text.lines().enumerate().skip(1) {
+        let bad = || format!("{}:{}: malformed row", path.display(), k + 1);
+        let mut cols = line.split(',');
+        let mut next = || cols.next().with_context(bad);
+        let step: u64 = next()?.parse().with_context(bad)?;
+        let id: usize = next()?.parse().with_context(bad)?;
+        let x: f64 = next()?.parse().with_context(bad)?;
+        let y: f64 = next()?.parse().with_context(bad)?;
+        if id >= n {
+            bail!(
+                "{}:{}: agent {id} but the scenario has {n}",
+                path.display(),
+                k + 1
+            );
+        }
+        let p = glam::DVec2::new(x, y);
+        let d = sources
+            .iter()
+            .map(|s| bounds.offset(s.position, p).length())
+            .fold(f64::INFINITY, f64::min);
+        dist_sum += d;
+        dist_n += 1;
+        near_n += u64::from(d < near);
+        if let Some((s0, p0)) = last[id] {
+            let delta = bounds.offset(p0, p);
+            // A jump across the world by the seed's edge rule is not motion.
+            if step > s0 && delta.x.abs() <= 0.5 * size.x && delta.y.abs() <= 0.5 * size.y {
+                speed_sum += delta.length() / (step - s0) as f64;
+                speed_n += 1;
+            }
+        }
+        last[id] = Some((step, p));
+    }
+    if dist_n == 0 {
+        bail!("{} holds no rows", path.display());
+    }
+    let finals: Vec<f64> = last
+        .iter()
+        .flatten()
+        .map(|(_, p)| {
+            sources
+                .iter()
+                .map(|s| bounds.offset(s.position, *p).length())
+                .fold(f64::INFINITY, f64::min)
+        })
+        .collect();
+    Ok(Metrics {
+        final_distance: finals.iter().sum::<f64>() / finals.len().max(1) as f64,
+        mean_distance: dist_sum / dist_n as f64,
+        mean_speed: if speed_n > 0 {
+            speed_sum / speed_n as f64
+        } else {
+            0.0
+        },
+        time_near: near_n as f64 / dist_n as f64,
+    })
+}
+
+/// Options of `swarm sweep collect`.
+#[derive(Debug, Clone)]
+pub struct CollectOptions {
+    /// The sweep directory.
+    pub dir: PathBuf,
+    /// The metric to plot.
+    pub metric: String,
+    /// The parameter on the plot's x axis (default: the first).
+    pub param: Option<String>,
+    /// The distance below which an agent counts as near a source.
+    pub near: f64,
+    /// The CSV to write [default: DIR/summary.csv].
+    pub output: Option<PathBuf>,
+    /// The plot to write [default: DIR/summary.png].
+    pub plot: Option<PathBuf>,
+}
+
+fn value_text(v: &SweepValue) -> String {
+    v.to_text()
+}
+
+/// `swarm sweep collect`.
+pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> {
+    if !METRICS.contains(&opts.metric.as_str()) {
+        bail!(
+            "unknown metric {:?}; the metrics are {}",
+            opts.metric,
+            METRICS.join(", ")
+        );
+    }
+    if !(opts.near.is_finite() && opts.near > 0.0) {
+        bail!("--near must be a positive distance");
+    }
+    let index = SweepIndex::read(&opts.dir)?;
+    let param = match &opts.param {
+        Some(p) => Some(
+            index
+                .parameters
+                .iter()
+                .position(|q| q == p)
+                .with_context(|| {
+                    format!(
+                        "{p:?} is not a parameter of this sweep; they are: {}",
+                        index.parameters.join(", ")
+                    )
+                })?,
+        ),
+        None => (!index.parameters.is_empty()).then_some(0),
+    };
+    let missing = missing_runs(&opts.dir, &index);
+    if !missing.is_empty() {
+        bail!(
+            "{} of {} runs are missing or incomplete ({}); finish them with `swarm sweep` on the same sweep file and directory",
+            missing.len(),
+            index.runs.len(),
+            ranges(&missing)
+        );
+    }
+    let results: Vec<Result<Metrics>> = {
+        use rayon::prelude::*;
+        index
+            .runs
+            .par_iter()
+            .map(|r| metrics(&opts.dir.join(&r.dir), opts.near))
+            .collect()
+    };
+    let mut csv = String::from("index,replicate,seed");
+    for p in &index.parameters {
+        csv.push(',');
+        csv.push_str(&csv_field(p));
+    }
+    for m in METRICS {
+        csv.push(',');
+        csv.push_str(m);
+    }
+    csv.push('\n');
+    let mut points = Vec::new();
+    let mut categories: BTreeMap<String, usize> = BTreeMap::new();
+    let mut numeric = true;
+    for (entry, res) in index.runs.iter().zip(results) {
+        let m = res.with_context(|| format!("run {}", entry.run.index))?;
+        let r = &entry.run;
+        csv.push_str(&format!("{},{},{}", r.index, r.replicate, r.seed));
+        for v in &r.values {
+            csv.push(',');
+            csv.push_str(&csv_field(&value_text(v)));
+        }
+        for name in METRICS {
+            csv.push_str(&format!(",{}", m.get(name)));
+        }
+        csv.push('\n');
+        let x_label = match param {
+            Some(k) => value_text(&r.values[k]),
+            None => r.replicate.to_string(),
+        };
+        let x = match param.map(|k| &r.values[k]) {
+            Some(SweepValue::Integer(i)) => *i as f64,
+            Some(SweepValue::Number(f)) => *f,
+            Some(SweepValue::Text(_)) => {
+                numeric = false;
+                f64::NAN
+            }
+            None => f64::from(r.replicate),
+        };
+        let next = categories.len();
+        categories.entry(x_label.clone()).or_insert(next);
+        points.push((x, x_label, m.get(&opts.metric)));
+    }
+    let csv_path = opts
+        .output
+        .clone()
+        .unwrap_or_else(|| opts.dir.join("summary.csv"));
+    write_atomic(&csv_path, csv.as_bytes())?;
+
+    // Text values are placed at 0, 1, 2, … in the order they first appear.
+    let labels: Option<Vec<String>> = (!numeric).then(|| {
+        let mut v: Vec<(usize, String)> = categories.iter().map(|(k, i)| (*i, k.clone())).collect();
+        v.sort();
+        v.into_iter().map(|(_, k)| k).collect()
+    });
+    let xy: Vec<(f64, f64)> = points
+        .iter()
+        .map(|(x, label, y)| {
+            (
+                if numeric {
+                    *x
+                } else {
+                    categories[label] as f64
+                },
+                *y,
+            )
+        })
+        .collect();
+    let x_name = param.map_or("replicate".to_string(), |k| index.parameters[k].clone());
+    let title = format!("{}: {} against {x_name}", index.sweep_file, opts.metric);
+    let canvas = swarm_render::plot_metric(
+        &xy,
+        labels.as_deref(),
+        &x_name,
+        &opts.metric,
+        &title,
+        900,
+        600,
+    )?;
+    let png = swarm_render::encode_png(&canvas).context("cannot encode the plot")?;
+    let plot_path = opts
+        .plot
+        .clone()
+        .unwrap_or_else(|| opts.dir.join("summary.png"));
+    write_atomic(&plot_path, &png)?;
+    if verbosity != Verbosity::Quiet {
+        eprintln!("wrote {} and {}", csv_path.display(), plot_path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Quotes a CSV field when it holds a comma or a quote.
+fn csv_field(text: &str) -> String {
+    if text.contains([',', '"', '\n']) {
+        format!("\"{}\"", text.replace('"', "\"\""))
+    } else {
+        text.to_string()
+    }
+}
