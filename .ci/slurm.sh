@@ -16,6 +16,8 @@ slurm_up() {
             slurmctld slurmd munge slurm-client >/dev/null
     fi
     mkdir -p "$d/munge" "$d/spool/ctld" "$d/spool/d" "$d/log"
+    # munged needs every directory above its socket to be searchable by all.
+    chmod 755 "$d"
     chmod 711 "$d/munge"
     mungekey -c -f -k "$d/munge/munge.key" >/dev/null 2>&1
     munged --key-file="$d/munge/munge.key" --socket="$d/munge/munge.socket" \

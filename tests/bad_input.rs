@@ -268,3 +268,66 @@ fn a_run_that_overflows_f64_stops_with_a_message() {
         "{err}"
     );
 }
+
+#[test]
+fn bad_wiring_is_rejected_with_its_field_path() {
+    let kind = |wiring: &str, response: &str, modality: &str| {
+        GOOD.replace(
+            "vehicles: [(kind: \"2b\", pose: (x: 0.5, y: 0.5, theta: 0.0))],",
+            &format!(
+                "kinds: [(name: \"mine\", sensors: [(position: (x: 0.03, y: 0.03), modality: {modality}), (position: (x: 0.03, y: -0.03))], wiring: {wiring}, response: {response})],\n    vehicles: [(kind: \"mine\", pose: (x: 0.5, y: 0.5, theta: 0.0))],"
+            ),
+        )
+    };
+    let good = kind("[[0.0, 1.0], [1.0, 0.0]]", "Linear", "Light");
+    let dir = TempDir::new("wiring");
+    let path = dir.write("mine.ron", &good);
+    let out = swarm(["validate", path.to_str().unwrap()]);
+    assert!(out.status.success(), "{}", stderr(&out));
+
+    let err = refused(kind("[[0.0, 1.0]]", "Linear", "Light"), &[]);
+    assert!(
+        err.contains("kinds[0].wiring") && err.contains("one row per sensor"),
+        "{err}"
+    );
+    let err = refused(
+        kind("[[0.0, 1.0, 2.0], [1.0, 0.0]]", "Linear", "Light"),
+        &[],
+    );
+    assert!(
+        err.contains("kinds[0].wiring[0]") && err.contains("2 motors"),
+        "{err}"
+    );
+    let err = refused(kind("[[0.0, 1.0], [1.0, 0.0]]", "Quadratic", "Light"), &[]);
+    assert!(
+        err.contains("Quadratic") && err.contains("kinds[0].response"),
+        "{err}"
+    );
+    let err = refused(
+        kind(
+            "[[0.0, 1.0], [1.0, 0.0]]",
+            "Peaked(center: 1.0, width: 0.0)",
+            "Light",
+        ),
+        &[],
+    );
+    assert!(err.contains("kinds[0].response.width"), "{err}");
+    let err = refused(kind("[[0.0, 1.0], [1.0, 0.0]]", "Linear", "Smell"), &[]);
+    assert!(
+        err.contains("Smell") && err.contains("kinds[0].sensors[0].modality"),
+        "{err}"
+    );
+    let err = refused(
+        GOOD.replace(
+            "field: Gaussian(sigma: 0.1))",
+            "field: Gaussian(sigma: 0.1), modality: Taste)",
+        ),
+        &[],
+    );
+    assert!(
+        err.contains("Taste") && err.contains("sources[0].modality"),
+        "{err}"
+    );
+    let err = refused(GOOD.replace("kind: \"2b\"", "kind: \"5c\""), &[]);
+    assert!(err.contains("unknown kind") && err.contains("4b"), "{err}");
+}

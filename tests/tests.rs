@@ -5,8 +5,10 @@
 mod bad_input;
 mod behaviour;
 mod cli;
+mod mutual;
 mod render;
 mod resume;
 mod seed;
 mod sweep;
 mod util;
+mod zoo;

@@ -520,6 +520,20 @@ impl Metrics {
     }
 }
 
+/// The distance from `p` to the nearest source shining at `step`, where it is then.
+fn nearest(
+    sources: &[swarm_core::Source],
+    bounds: &swarm_core::WorldBounds,
+    step: u64,
+    p: glam::DVec2,
+) -> f64 {
+    sources
+        .iter()
+        .filter(|s| s.is_active(step))
+        .map(|s| bounds.offset(s.position_at(step), p).length())
+        .fold(f64::INFINITY, f64::min)
+}
+
 /// Reads a run's trajectory and computes its metrics.
 fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
     let scenario_path = run_dir.join("scenario.ron");
@@ -557,10 +571,7 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
             );
         }
         let p = glam::DVec2::new(x, y);
-        let d = sources
-            .iter()
-            .map(|s| bounds.offset(s.position, p).length())
-            .fold(f64::INFINITY, f64::min);
+        let d = nearest(sources, &bounds, step, p);
         dist_sum += d;
         dist_n += 1;
         near_n += u64::from(d < near);
@@ -580,12 +591,7 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
     let finals: Vec<f64> = last
         .iter()
         .flatten()
-        .map(|(_, p)| {
-            sources
-                .iter()
-                .map(|s| bounds.offset(s.position, *p).length())
-                .fold(f64::INFINITY, f64::min)
-        })
+        .map(|(step, p)| nearest(sources, &bounds, *step, *p))
         .collect();
     Ok(Metrics {
         final_distance: finals.iter().sum::<f64>() / finals.len().max(1) as f64,

@@ -19,18 +19,145 @@ pub enum FieldShape {
     },
 }
 
+/// What a stimulus is; each sensor responds to one modality only.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Modality {
+    /// Light, the seed's stimulus.
+    #[default]
+    Light,
+    /// Heat.
+    Heat,
+    /// Smell.
+    Odour,
+    /// Sound.
+    Sound,
+}
+
+/// How a source moves; its position at step `t` is a pure function of `t`.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum Motion {
+    /// It stays where it is.
+    #[default]
+    Static,
+    /// Straight on at `velocity` world units per step.
+    Linear {
+        /// The velocity.
+        velocity: DVec2,
+    },
+    /// Round `centre` at `radius`, once every `period` steps, counter-clockwise, starting
+    /// at angle `phase`.
+    Orbit {
+        /// The centre of the orbit.
+        centre: DVec2,
+        /// The radius.
+        radius: f64,
+        /// Steps per revolution.
+        period: f64,
+        /// The angle at step 0, in radians.
+        phase: f64,
+    },
+    /// From its position through `points` in turn at `speed` units per step, then back to
+    /// the start when `looped`, or resting at the last point.
+    Waypoints {
+        /// The points to visit.
+        points: Vec<DVec2>,
+        /// Distance per step.
+        speed: f64,
+        /// Return to the start and go round again.
+        looped: bool,
+    },
+}
+
 /// A stimulus source.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Source {
-    /// Where the source sits, in world units.
+    /// Where the source sits, in world units (at step 0, for a moving source).
     pub position: DVec2,
     /// The field's value at the source itself.
     pub amplitude: f64,
     /// How the field falls off with distance.
     pub shape: FieldShape,
+    /// What kind of stimulus it is.
+    pub modality: Modality,
+    /// How it moves.
+    pub motion: Motion,
+    /// The steps `[from, until)` during which it shines; always when `None`.
+    pub active: Option<[u64; 2]>,
 }
 
 impl Source {
+    /// A static light that is always on, as in the seed.
+    pub fn light(position: DVec2, amplitude: f64, shape: FieldShape) -> Self {
+        Source {
+            position,
+            amplitude,
+            shape,
+            modality: Modality::Light,
+            motion: Motion::Static,
+            active: None,
+        }
+    }
+
+    /// Whether it never moves and never switches.
+    pub fn is_static(&self) -> bool {
+        self.motion == Motion::Static && self.active.is_none()
+    }
+
+    /// Whether it shines during step `step`.
+    pub fn is_active(&self, step: u64) -> bool {
+        self.active
+            .is_none_or(|[from, until]| from <= step && step < until)
+    }
+
+    /// Its position at step `step`.
+    pub fn position_at(&self, step: u64) -> DVec2 {
+        let t = step as f64;
+        match &self.motion {
+            Motion::Static => self.position,
+            Motion::Linear { velocity } => self.position + *velocity * t,
+            Motion::Orbit {
+                centre,
+                radius,
+                period,
+                phase,
+            } => {
+                let angle = phase + std::f64::consts::TAU * t / period;
+                *centre + DVec2::new(angle.cos(), angle.sin()) * *radius
+            }
+            Motion::Waypoints {
+                points,
+                speed,
+                looped,
+            } => {
+                let mut path = Vec::with_capacity(points.len() + 2);
+                path.push(self.position);
+                path.extend_from_slice(points);
+                if *looped {
+                    path.push(self.position);
+                }
+                let lengths: Vec<f64> = path.windows(2).map(|w| w[0].distance(w[1])).collect();
+                let total: f64 = lengths.iter().sum();
+                if total <= 0.0 || *speed <= 0.0 {
+                    return self.position;
+                }
+                let mut travelled = speed * t;
+                if *looped {
+                    travelled %= total;
+                } else if travelled >= total {
+                    return path[path.len() - 1];
+                }
+                for (k, len) in lengths.iter().enumerate() {
+                    if travelled <= *len && *len > 0.0 {
+                        return path[k].lerp(path[k + 1], travelled / len);
+                    }
+                    travelled -= len;
+                }
+                path[path.len() - 1]
+            }
+        }
+    }
+
     /// The field value at squared distance `d2` from the source.
     #[inline]
     pub fn value_at_d2(&self, d2: f64) -> f64 {
@@ -66,17 +193,45 @@ mod tests {
     use super::*;
 
     #[test]
+    fn sources_move_and_switch_as_told() {
+        let mut s = Source::light(DVec2::ZERO, 1.0, FieldShape::Gaussian { sigma: 1.0 });
+        assert!(s.is_static() && s.is_active(0));
+        s.motion = Motion::Linear {
+            velocity: DVec2::new(0.5, 0.0),
+        };
+        assert_eq!(s.position_at(4), DVec2::new(2.0, 0.0));
+        s.motion = Motion::Orbit {
+            centre: DVec2::ONE,
+            radius: 2.0,
+            period: 8.0,
+            phase: 0.0,
+        };
+        assert!((s.position_at(2) - DVec2::new(1.0, 3.0)).length() < 1e-12);
+        s.motion = Motion::Waypoints {
+            points: vec![DVec2::new(1.0, 0.0), DVec2::new(1.0, 1.0)],
+            speed: 0.25,
+            looped: false,
+        };
+        assert!((s.position_at(6) - DVec2::new(1.0, 0.5)).length() < 1e-12);
+        assert_eq!(s.position_at(100), DVec2::new(1.0, 1.0));
+        s.motion = Motion::Waypoints {
+            points: vec![DVec2::new(1.0, 0.0)],
+            speed: 0.5,
+            looped: true,
+        };
+        assert!((s.position_at(5) - DVec2::new(0.5, 0.0)).length() < 1e-12);
+        s.active = Some([3, 5]);
+        assert!(!s.is_active(2) && s.is_active(3) && s.is_active(4) && !s.is_active(5));
+    }
+
+    #[test]
     fn gradient_matches_finite_differences() {
         let shapes = [
             FieldShape::Gaussian { sigma: 0.7 },
             FieldShape::InverseSquare { core: 0.3 },
         ];
         for shape in shapes {
-            let src = Source {
-                position: DVec2::new(0.2, -0.1),
-                amplitude: 1.5,
-                shape,
-            };
+            let src = Source::light(DVec2::new(0.2, -0.1), 1.5, shape);
             let p = DVec2::new(0.9, 0.4);
             let h = 1e-6;
             let f = |q: DVec2| src.value_at_d2((q - src.position).length_squared());

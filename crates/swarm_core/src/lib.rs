@@ -18,6 +18,8 @@ mod components;
 mod field;
 mod kinematics;
 mod motors;
+mod mutual;
+mod noise;
 mod parallel;
 mod resources;
 mod schedule;
@@ -29,22 +31,28 @@ pub use components::{
     AgentId, GradientFollower, KindIndex, MAX_SENSORS, N_MOTORS, Pose, SensorReadings, Vehicle,
     WheelSpeeds,
 };
-pub use field::{FieldShape, Source};
+pub use field::{FieldShape, Modality, Motion, Source};
 pub use kinematics::{follow_gradient, integrate_kinematics, integrate_pose};
 pub use motors::{drive_motors, motor_drive};
+pub use mutual::{
+    EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, MutualField, rebuild_mutual_field,
+};
+pub use noise::normal;
 pub use parallel::{PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
 pub use resources::{
-    Connection, Response, SensorSpec, SimClock, Sources, VehicleKinds, VehicleParams, WorldBounds,
+    ActiveSources, Connection, Emission, MutualMethod, MutualSettings, NoiseSettings, Response,
+    SensorSpec, SimClock, Sources, VehicleKinds, VehicleParams, WorldBounds,
 };
 pub use schedule::{SimSystems, build_schedule};
-pub use sensing::{body_to_world, field_at, sense_light};
+pub use sensing::{body_to_world, field_at, field_of, sense_light, update_sources};
 pub use sim::{AgentBody, AgentState, SimConfig, SimState, Simulation};
 pub use wrap::{Boundary, apply_boundary, wrap_positions};
 
 /// The types most users need.
 pub mod prelude {
     pub use crate::{
-        AgentBody, AgentState, Boundary, Connection, FieldShape, KindIndex, Pose, Response,
-        SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
+        AgentBody, AgentState, Boundary, Connection, FieldShape, KindIndex, Modality,
+        MutualSettings, NoiseSettings, Pose, Response, SimConfig, SimState, Simulation, Source,
+        Sources, VehicleKinds, VehicleParams, WorldBounds,
     };
 }

@@ -20,10 +20,27 @@ pub fn motor_drive(params: &VehicleParams, readings: &SensorReadings) -> WheelSp
 pub fn drive_motors(
     kinds: Res<VehicleKinds>,
     par: Res<Parallelism>,
-    mut query: Query<(&SensorReadings, &KindIndex, &mut WheelSpeeds), With<Vehicle>>,
+    noise: Res<crate::resources::NoiseSettings>,
+    clock: Res<crate::resources::SimClock>,
+    mut query: Query<
+        (
+            &crate::components::AgentId,
+            &SensorReadings,
+            &KindIndex,
+            &mut WheelSpeeds,
+        ),
+        With<Vehicle>,
+    >,
 ) {
-    let kinds = &kinds.0;
-    for_each_agent!(query, *par, |(readings, kind, mut wheels)| {
+    let (kinds, noise, step) = (&kinds.0, *noise, clock.step);
+    for_each_agent!(query, *par, |(id, readings, kind, mut wheels)| {
         *wheels = motor_drive(&kinds[kind.0 as usize], readings);
+        if noise.motor > 0.0 {
+            for (m, w) in wheels.0.iter_mut().enumerate() {
+                // Channels 0..MAX_SENSORS are the sensors'.
+                *w += noise.motor
+                    * crate::noise::normal(noise.seed, id.0, step, (crate::MAX_SENSORS + m) as u32);
+            }
+        }
     });
 }

@@ -5,7 +5,7 @@ use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
 use crate::components::{MAX_SENSORS, N_MOTORS};
-use crate::field::Source;
+use crate::field::{FieldShape, Modality, Source};
 use crate::wrap::Boundary;
 
 /// The world rectangle and what happens at its edges.
@@ -113,6 +113,19 @@ pub struct SensorSpec {
     pub position: DVec2,
     /// The factor applied to the field value (the seed's `k1`, `k2`).
     pub gain: f64,
+    /// The stimulus it responds to.
+    pub modality: Modality,
+}
+
+/// A source a vehicle carries, centred on its body, which every other vehicle senses.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Emission {
+    /// The field's value at the vehicle.
+    pub amplitude: f64,
+    /// How it falls off.
+    pub shape: FieldShape,
+    /// What it is.
+    pub modality: Modality,
 }
 
 /// One sensor-to-motor connection.
@@ -147,6 +160,8 @@ pub struct VehicleParams {
     pub position_step: f64,
     /// The seed's `ostep`: heading change per unit of turning rate.
     pub heading_step: f64,
+    /// A source the vehicle carries, if any.
+    pub carries: Option<Emission>,
 }
 
 impl VehicleParams {
@@ -159,6 +174,7 @@ impl VehicleParams {
         let sensor = |angle: f64| SensorSpec {
             position: DVec2::new(r * angle.cos(), r * angle.sin()),
             gain: 10.0,
+            modality: Modality::Light,
         };
         VehicleParams {
             name: name.to_string(),
@@ -169,6 +185,7 @@ impl VehicleParams {
             body_diameter: 2.0 * scale,
             position_step: 0.005,
             heading_step: 4.0,
+            carries: None,
         }
     }
 
@@ -202,3 +219,42 @@ impl VehicleParams {
 /// Every vehicle kind of the simulation, indexed by [`crate::KindIndex`].
 #[derive(Resource, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct VehicleKinds(pub Vec<VehicleParams>);
+
+/// The sources as they are during the current step: only the active ones, at their current
+/// positions. Rebuilt from [`Sources`] at the start of every tick.
+#[derive(Resource, Clone, Debug, Default, PartialEq)]
+pub struct ActiveSources(pub Vec<Source>);
+
+/// How vehicles sense the sources other vehicles carry.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum MutualMethod {
+    /// The grid for Gaussian emissions on a bounded world with more than
+    /// [`crate::GRID_THRESHOLD`] emitters, the exact sum otherwise.
+    #[default]
+    Auto,
+    /// The exact sum over every emitter: O(N²).
+    Exact,
+    /// Splat onto a grid, blur with the kernel, interpolate: O(N) plus the grid.
+    Grid,
+}
+
+/// Settings of mutual sensing.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MutualSettings {
+    /// The method.
+    pub method: MutualMethod,
+    /// The grid's cell size; a sixth of the kernel's standard deviation by default.
+    pub cell: Option<f64>,
+}
+
+/// Sensor and motor noise: Gaussian, with these standard deviations, drawn from per-vehicle
+/// streams keyed by the seed, the vehicle's id and the step.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct NoiseSettings {
+    /// The seed of the streams.
+    pub seed: u64,
+    /// Standard deviation added to every sensor reading.
+    pub sensor: f64,
+    /// Standard deviation added to every wheel speed.
+    pub motor: f64,
+}

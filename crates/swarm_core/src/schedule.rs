@@ -5,17 +5,21 @@ use bevy_ecs::schedule::SingleThreadedExecutor;
 
 use crate::kinematics::{follow_gradient, integrate_kinematics};
 use crate::motors::drive_motors;
-use crate::sensing::sense_light;
+use crate::mutual::rebuild_mutual_field;
+use crate::sensing::{sense_light, update_sources};
 use crate::wrap::wrap_positions;
 
 /// The phases of one tick, in the order they run.
 ///
+/// 0. [`SimSystems::Stimuli`]: sources move and switch; carried sources are gathered.
 /// 1. [`SimSystems::Sense`]: sensors read the field from the poses of this tick.
 /// 2. [`SimSystems::Act`]: readings drive the motors through the wiring.
 /// 3. [`SimSystems::Integrate`]: wheel speeds move the bodies; point agents climb the gradient.
 /// 4. [`SimSystems::Wrap`]: the boundary rule brings agents back into the world.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 pub enum SimSystems {
+    /// The stimuli of this step: [`update_sources`] and [`rebuild_mutual_field`].
+    Stimuli,
     /// Sensors read the field: [`sense_light`].
     Sense,
     /// Motors are driven from the readings: [`drive_motors`].
@@ -36,6 +40,7 @@ pub fn build_schedule() -> Schedule {
     schedule.set_executor(SingleThreadedExecutor::new());
     schedule.configure_sets(
         (
+            SimSystems::Stimuli,
             SimSystems::Sense,
             SimSystems::Act,
             SimSystems::Integrate,
@@ -44,6 +49,7 @@ pub fn build_schedule() -> Schedule {
             .chain(),
     );
     schedule.add_systems((
+        (update_sources, rebuild_mutual_field).in_set(SimSystems::Stimuli),
         sense_light.in_set(SimSystems::Sense),
         drive_motors.in_set(SimSystems::Act),
         (integrate_kinematics, follow_gradient).in_set(SimSystems::Integrate),

@@ -3,9 +3,13 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::components::{KindIndex, Pose, SensorReadings, Vehicle};
+use crate::components::{AgentId, KindIndex, Pose, SensorReadings, Vehicle};
+use crate::field::Modality;
+use crate::mutual::MutualField;
 use crate::parallel::{Parallelism, for_each_agent};
-use crate::resources::{Sources, VehicleKinds, WorldBounds};
+use crate::resources::{
+    ActiveSources, NoiseSettings, SimClock, Sources, VehicleKinds, WorldBounds,
+};
 
 /// The world position of a body-frame point for a vehicle at `pose`.
 ///
@@ -13,7 +17,13 @@ use crate::resources::{Sources, VehicleKinds, WorldBounds};
 /// order `np.dot` sums it.
 #[inline]
 pub fn body_to_world(pose: &Pose, body: DVec2) -> DVec2 {
-    let (s, c) = pose.heading.sin_cos();
+    body_to_world_with(pose, pose.heading.sin_cos(), body)
+}
+
+/// [`body_to_world`] with the heading's `(sin, cos)` already computed, so that a vehicle
+/// with several sensors pays for them once. The arithmetic is the same.
+#[inline]
+pub fn body_to_world_with(pose: &Pose, (s, c): (f64, f64), body: DVec2) -> DVec2 {
     DVec2::new(
         c * body.x + (-s) * body.y + pose.position.x,
         s * body.x + c * body.y + pose.position.y,
@@ -31,20 +41,82 @@ pub fn field_at(sources: &[crate::Source], bounds: &WorldBounds, point: DVec2) -
     total
 }
 
-/// Reads the field at every sensor of every vehicle, from this tick's poses.
-pub fn sense_light(
-    kinds: Res<VehicleKinds>,
+/// The summed field at `point` of the sources of one modality.
+#[inline]
+pub fn field_of(
+    sources: &[crate::Source],
+    bounds: &WorldBounds,
+    point: DVec2,
+    modality: Modality,
+) -> f64 {
+    let mut total = 0.0;
+    for src in sources {
+        if src.modality == modality {
+            let d = bounds.offset(src.position, point);
+            total += src.value_at_d2(d.x * d.x + d.y * d.y);
+        }
+    }
+    total
+}
+
+/// Brings [`ActiveSources`] to this step: the sources that shine now, where they are now.
+pub fn update_sources(
+    clock: Res<SimClock>,
     sources: Res<Sources>,
     bounds: Res<WorldBounds>,
-    par: Res<Parallelism>,
-    mut query: Query<(&Pose, &KindIndex, &mut SensorReadings), With<Vehicle>>,
+    mut active: ResMut<ActiveSources>,
 ) {
-    let (kinds, sources, bounds) = (&kinds.0, &sources.0, *bounds);
-    for_each_agent!(query, *par, |(pose, kind, mut readings)| {
+    let step = clock.step;
+    active.0.clear();
+    for src in &sources.0 {
+        if !src.is_active(step) {
+            continue;
+        }
+        let mut now = src.clone();
+        if !src.is_static() {
+            let mut pose = Pose {
+                position: src.position_at(step),
+                heading: 0.0,
+            };
+            if bounds.boundary == crate::Boundary::Torus {
+                crate::wrap::apply_boundary(&bounds, &mut pose);
+            }
+            now.position = pose.position;
+            now.motion = crate::field::Motion::Static;
+        }
+        active.0.push(now);
+    }
+}
+
+/// Reads the field at every sensor of every vehicle, from this tick's poses: the sources of
+/// the sensor's modality, the sources other vehicles carry, and sensor noise.
+// A system takes each resource it reads as a parameter; bundling them would only hide that.
+#[allow(clippy::too_many_arguments)]
+pub fn sense_light(
+    kinds: Res<VehicleKinds>,
+    sources: Res<ActiveSources>,
+    bounds: Res<WorldBounds>,
+    par: Res<Parallelism>,
+    mutual: Res<MutualField>,
+    noise: Res<NoiseSettings>,
+    clock: Res<SimClock>,
+    mut query: Query<(&AgentId, &Pose, &KindIndex, &mut SensorReadings), With<Vehicle>>,
+) {
+    let (kinds, sources, bounds, noise) = (&kinds.0, &sources.0, *bounds, *noise);
+    let (mutual, step) = ((!mutual.is_empty()).then_some(&*mutual), clock.step);
+    for_each_agent!(query, *par, |(id, pose, kind, mut readings)| {
         let params = &kinds[kind.0 as usize];
-        for (slot, sensor) in readings.0.iter_mut().zip(&params.sensors) {
-            let at = body_to_world(pose, sensor.position);
-            *slot = sensor.gain * field_at(sources, &bounds, at);
+        let turn = pose.heading.sin_cos();
+        for (k, (slot, sensor)) in readings.0.iter_mut().zip(&params.sensors).enumerate() {
+            let at = body_to_world_with(pose, turn, sensor.position);
+            let mut value = field_of(sources, &bounds, at, sensor.modality);
+            if let Some(mutual) = mutual {
+                value += mutual.sample(&bounds, sensor.modality, at, id.0);
+            }
+            *slot = sensor.gain * value;
+            if noise.sensor > 0.0 {
+                *slot += noise.sensor * crate::noise::normal(noise.seed, id.0, step, k as u32);
+            }
         }
     });
 }

@@ -53,6 +53,10 @@ pub struct SimConfig {
     pub sources: Sources,
     /// The vehicle kinds that [`KindIndex`] points into.
     pub kinds: VehicleKinds,
+    /// How carried sources are sensed.
+    pub mutual: crate::resources::MutualSettings,
+    /// Sensor and motor noise.
+    pub noise: crate::resources::NoiseSettings,
 }
 
 /// The whole dynamic state of a simulation as plain data: enough, with its [`SimConfig`],
@@ -78,12 +82,10 @@ pub struct SimState {
 /// ];
 /// let config = SimConfig {
 ///     bounds: WorldBounds { min: DVec2::ZERO, max: DVec2::splat(2.0), boundary: Boundary::SeedJump },
-///     sources: Sources(vec![Source {
-///         position: DVec2::ONE,
-///         amplitude: 1.0,
-///         shape: FieldShape::Gaussian { sigma: 0.1 },
-///     }]),
+///     sources: Sources(vec![Source::light(DVec2::ONE, 1.0, FieldShape::Gaussian { sigma: 0.1 })]),
 ///     kinds: VehicleKinds(vec![kind]),
+///     mutual: MutualSettings::default(),
+///     noise: NoiseSettings::default(),
 /// };
 /// let start = Pose { position: DVec2::splat(0.5), heading: 0.0 };
 /// let agents = vec![AgentState::new(AgentBody::Vehicle(KindIndex(0)), start)];
@@ -100,10 +102,16 @@ pub struct Simulation {
 impl Simulation {
     /// Builds the world from a configuration and a state.
     pub fn new(config: SimConfig, state: SimState) -> Self {
+        // Parallel systems need the compute pool; one sized to the machine is made if the
+        // caller has not sized it already.
+        bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
         let mut world = World::new();
         let n_agents = state.agents.len();
         world.insert_resource(config.bounds);
+        world.insert_resource(crate::resources::ActiveSources(config.sources.0.clone()));
         world.insert_resource(config.sources);
+        world.insert_resource(crate::mutual::MutualField::new(config.mutual));
+        world.insert_resource(config.noise);
         world.insert_resource(config.kinds);
         world.insert_resource(SimClock { step: state.step });
         world.insert_resource(Parallelism::for_agents(n_agents));
@@ -163,6 +171,8 @@ impl Simulation {
             bounds: *self.world.resource::<WorldBounds>(),
             sources: self.world.resource::<Sources>().clone(),
             kinds: self.world.resource::<VehicleKinds>().clone(),
+            mutual: self.world.resource::<crate::mutual::MutualField>().settings,
+            noise: *self.world.resource::<crate::resources::NoiseSettings>(),
         }
     }
 

@@ -106,6 +106,8 @@ struct Shared {
     background: Canvas,
     looks: Vec<Look>,
     shapes: Vec<BodyShape>,
+    moving: Vec<swarm_core::Source>,
+    bounds: swarm_core::WorldBounds,
 }
 
 /// Draws frames of one run. It never touches the simulation: it is given poses.
@@ -173,10 +175,18 @@ impl Renderer {
             } else {
                 Vec::new()
             };
+        // Sources that move or switch are drawn frame by frame; the rest are part of the
+        // static layer, contours and all.
+        let (fixed, moving): (Vec<_>, Vec<_>) = config
+            .sources
+            .0
+            .iter()
+            .cloned()
+            .partition(|s| s.is_static());
         let background = static_layer(&StaticLayerSpec {
             view,
             bounds: config.bounds,
-            sources: &config.sources.0,
+            sources: &fixed,
             heatmap: settings.heatmap,
             starts: &starts,
             title: decorations.then_some(settings.title.as_str()),
@@ -197,6 +207,8 @@ impl Renderer {
                 background,
                 looks,
                 shapes,
+                moving,
+                bounds: config.bounds,
             }),
             trails: settings
                 .trails
@@ -266,6 +278,24 @@ impl FrameJob {
         let mut canvas = s.background.clone();
         if let Some(mask) = &self.trails {
             canvas.blend_mask(mask.as_raw(), color::TRAIL);
+        }
+        let marker = (f64::from(s.view.width.min(s.view.height)) / 90.0).clamp(2.5, 8.0);
+        for src in s.moving.iter().filter(|src| src.is_active(self.step)) {
+            let mut pose = Pose {
+                position: src.position_at(self.step),
+                heading: 0.0,
+            };
+            if s.bounds.boundary == swarm_core::Boundary::Torus {
+                swarm_core::apply_boundary(&s.bounds, &mut pose);
+            }
+            let p = s.view.to_pixel(pose.position);
+            canvas.disc(
+                p,
+                DVec2::splat(marker),
+                Some(color::SOURCE_FILL),
+                Some((1.2, color::INK)),
+                1.0,
+            );
         }
         match s.style {
             Style::Full => self.draw_full(&mut canvas),

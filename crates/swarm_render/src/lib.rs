@@ -17,12 +17,10 @@
 //! ];
 //! let config = SimConfig {
 //!     bounds: WorldBounds { min: DVec2::ZERO, max: DVec2::splat(2.0), boundary: Boundary::SeedJump },
-//!     sources: Sources(vec![Source {
-//!         position: DVec2::ONE,
-//!         amplitude: 1.0,
-//!         shape: FieldShape::Gaussian { sigma: 0.1 },
-//!     }]),
+//!     sources: Sources(vec![Source::light(DVec2::ONE, 1.0, FieldShape::Gaussian { sigma: 0.1 })]),
 //!     kinds: VehicleKinds(vec![params]),
+//!     mutual: MutualSettings::default(),
+//!     noise: NoiseSettings::default(),
 //! };
 //! let body = AgentBody::Vehicle(KindIndex(0));
 //! let start = [Pose { position: DVec2::splat(0.5), heading: 0.0 }];

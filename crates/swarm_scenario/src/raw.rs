@@ -3,7 +3,7 @@
 //! Every struct rejects unknown fields. Optional fields may be written without `Some(…)`.
 
 use serde::{Deserialize, Serialize};
-use swarm_core::{Boundary, FieldShape};
+use swarm_core::{Boundary, FieldShape, Modality, MutualMethod, Response};
 
 /// A scenario file as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -19,8 +19,17 @@ pub struct RawScenario {
     /// The stimulus sources.
     #[serde(default)]
     pub sources: Vec<RawSource>,
+    /// Vehicle kinds spelled out in full, usable by name beside the presets.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub kinds: Vec<RawKind>,
     /// The agents: single vehicles with a pose, or groups with a count.
     pub vehicles: Vec<RawVehicles>,
+    /// How vehicles sense the sources other vehicles carry.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub mutual: Option<RawMutual>,
+    /// Sensor and motor noise.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub noise: Option<RawNoise>,
     /// How frames of this scenario are drawn, unless command-line flags say otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub render: Option<RawRender>,
@@ -72,7 +81,7 @@ impl Default for RawWorld {
 }
 
 /// A stimulus source.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawSource {
     /// Where the source sits.
@@ -82,6 +91,150 @@ pub struct RawSource {
     pub amplitude: f64,
     /// The field's shape.
     pub field: FieldShape,
+    /// The stimulus; light by default.
+    #[serde(default, skip_serializing_if = "is_light")]
+    pub modality: Modality,
+    /// How the source moves; it stays put by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motion: Option<RawMotion>,
+    /// The steps during which it shines; always by default.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub active: Option<RawWindow>,
+}
+
+fn is_light(m: &Modality) -> bool {
+    *m == Modality::Light
+}
+
+/// How a source moves.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum RawMotion {
+    /// Straight on, `velocity` world units per step.
+    Linear {
+        /// The velocity.
+        velocity: RawPoint,
+    },
+    /// Round `centre` at `radius`, once every `period` steps, from angle `phase`.
+    Orbit {
+        /// The centre.
+        centre: RawPoint,
+        /// The radius.
+        radius: f64,
+        /// Steps per revolution.
+        period: f64,
+        /// The angle at step 0, in radians.
+        #[serde(default)]
+        phase: f64,
+    },
+    /// Through `points` in turn at `speed` units per step; round again when `looped`.
+    Waypoints {
+        /// The points.
+        points: Vec<RawPoint>,
+        /// Distance per step.
+        speed: f64,
+        /// Go back to the start and round again.
+        #[serde(default)]
+        looped: bool,
+    },
+}
+
+/// Steps `[from, until)`.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawWindow {
+    /// The first step it shines (0 by default).
+    #[serde(default)]
+    pub from: u64,
+    /// The first step it no longer shines (never by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub until: Option<u64>,
+}
+
+/// A sensor of a kind spelled out in full.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawSensor {
+    /// Position in the body frame: +x forward, +y left.
+    pub position: RawPoint,
+    /// The gain (10, the seed's, by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub gain: Option<f64>,
+    /// The stimulus it responds to (light by default).
+    #[serde(default, skip_serializing_if = "is_light")]
+    pub modality: Modality,
+}
+
+/// A vehicle kind spelled out in full.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawKind {
+    /// Its name, used by `vehicles[i].kind`.
+    pub name: String,
+    /// The sensors.
+    pub sensors: Vec<RawSensor>,
+    /// The sensors × motors matrix of signed weights: one row per sensor, one column per
+    /// motor (left, right).
+    pub wiring: Vec<Vec<f64>>,
+    /// One response for every connection (linear by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub response: Option<Response>,
+    /// A response per connection, shaped like `wiring`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub responses: Option<Vec<Vec<Response>>>,
+    /// A constant drive per motor.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub bias: Option<Vec<f64>>,
+    /// The body diameter D (0.1, the seed's, by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub body_diameter: Option<f64>,
+    /// The wheel radius r (0.05 by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub wheel_radius: Option<f64>,
+    /// Position change per unit of forward drive (0.005 by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub position_step: Option<f64>,
+    /// Heading change per unit of turning drive (4.0 by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub heading_step: Option<f64>,
+}
+
+/// A source a vehicle carries.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawEmission {
+    /// The field's value at the vehicle (1 by default).
+    #[serde(default = "one")]
+    pub amplitude: f64,
+    /// The field's shape.
+    pub field: FieldShape,
+    /// The stimulus (light by default).
+    #[serde(default, skip_serializing_if = "is_light")]
+    pub modality: Modality,
+}
+
+/// Mutual sensing settings.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMutual {
+    /// `Auto` (the default), `Exact` or `Grid`.
+    #[serde(default)]
+    pub method: MutualMethod,
+    /// The grid's cell size.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub cell: Option<f64>,
+}
+
+/// Noise settings.
+#[derive(Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawNoise {
+    /// Standard deviation added to each sensor reading.
+    #[serde(default)]
+    pub sensor: f64,
+    /// Standard deviation added to each wheel speed.
+    #[serde(default)]
+    pub motor: f64,
 }
 
 fn one() -> f64 {
@@ -92,7 +245,8 @@ fn one() -> f64 {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawVehicles {
-    /// The kind: `"2a"`, `"2b"` or `"gradient"`.
+    /// The kind: a preset (`"1"`, `"2a"`, `"2b"`, `"3a"`, `"3b"`, `"4a"`, `"4b"`,
+    /// `"gradient"`) or the name of an entry of `kinds`.
     pub kind: String,
     /// The pose of a single vehicle. Exactly one of `pose` and `count` is given.
     #[serde(default, skip_serializing_if = "Option::is_none")]
@@ -109,6 +263,9 @@ pub struct RawVehicles {
     /// The sensor gain `k` of these vehicles; the kind's own (10, the seed's) by default.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain: Option<f64>,
+    /// A source these vehicles carry, which the other vehicles sense.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub carries: Option<RawEmission>,
 }
 
 /// An axis-aligned rectangle.

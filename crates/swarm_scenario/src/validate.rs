@@ -6,13 +6,14 @@ use glam::DVec2;
 use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use swarm_core::{
-    AgentBody, AgentState, FieldShape, KindIndex, Pose, SimConfig, SimState, Source, Sources,
-    VehicleKinds, WorldBounds,
+    AgentBody, AgentState, Connection, Emission, FieldShape, KindIndex, MAX_SENSORS, Motion,
+    MutualSettings, N_MOTORS, NoiseSettings, Pose, Response, SensorSpec, SimConfig, SimState,
+    Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
 };
 
 use crate::error::ScenarioError;
 use crate::kinds::{KIND_NAMES, KindPreset, preset};
-use crate::raw::{RawPoint, RawRender, RawScenario};
+use crate::raw::{RawKind, RawMotion, RawPoint, RawRender, RawScenario};
 
 /// The default limit on the number of vehicles in one scenario.
 pub const DEFAULT_MAX_VEHICLES: u64 = 100_000_000;
@@ -210,19 +211,20 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         let at = format!("sources[{i}]");
         let position = ck.point(&format!("{at}.position"), src.position)?;
         let amplitude = ck.finite(&format!("{at}.amplitude"), src.amplitude)?;
-        match src.field {
-            FieldShape::Gaussian { sigma } => {
-                ck.positive(&format!("{at}.field.sigma"), sigma)?;
-            }
-            FieldShape::InverseSquare { core } => {
-                ck.positive(&format!("{at}.field.core"), core)?;
-            }
+        check_shape(&ck, &format!("{at}.field"), src.field)?;
+        let mut source = Source::light(position, amplitude, src.field);
+        source.modality = src.modality;
+        if let Some(m) = &src.motion {
+            source.motion = motion(&ck, &format!("{at}.motion"), m)?;
         }
-        sources.push(Source {
-            position,
-            amplitude,
-            shape: src.field,
-        });
+        if let Some(w) = src.active {
+            let until = w.until.unwrap_or(u64::MAX);
+            if until <= w.from {
+                return Err(ck.err(format!("{at}.active"), "until must come after from"));
+            }
+            source.active = Some([w.from, until]);
+        }
+        sources.push(source);
     }
 
     if raw.vehicles.is_empty() {
@@ -237,13 +239,40 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             ),
         ));
     }
+    if raw.kinds.len() > 256 {
+        return Err(ck.err("kinds", "at most 256 kinds may be spelled out"));
+    }
+    let mut custom: Vec<VehicleParams> = Vec::with_capacity(raw.kinds.len());
+    for (i, k) in raw.kinds.iter().enumerate() {
+        let params = custom_kind(&ck, &format!("kinds[{i}]"), k)?;
+        if custom.iter().any(|c| c.name == params.name) {
+            return Err(ck.err(
+                format!("kinds[{i}].name"),
+                format!("{:?} is defined twice", params.name),
+            ));
+        }
+        custom.push(params);
+    }
     let mut kinds: Vec<swarm_core::VehicleParams> = Vec::new();
     let mut entries = Vec::with_capacity(raw.vehicles.len());
     let mut n_agents: u64 = 0;
     for (i, v) in raw.vehicles.iter().enumerate() {
         let at = format!("vehicles[{i}]");
-        let body = match preset(&v.kind) {
+        let resolved = match custom.iter().find(|c| c.name == v.kind) {
+            Some(c) => Some(KindPreset::Vehicle(c.clone())),
+            None => preset(&v.kind),
+        };
+        let body = match resolved {
             Some(KindPreset::Vehicle(mut params)) => {
+                if let Some(e) = v.carries {
+                    let amplitude = ck.finite(&format!("{at}.carries.amplitude"), e.amplitude)?;
+                    check_shape(&ck, &format!("{at}.carries.field"), e.field)?;
+                    params.carries = Some(Emission {
+                        amplitude,
+                        shape: e.field,
+                        modality: e.modality,
+                    });
+                }
                 if let Some(gain) = v.gain {
                     let gain = ck.finite(&format!("{at}.gain"), gain)?;
                     for sensor in &mut params.sensors {
@@ -261,6 +290,12 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
                 AgentBody::Vehicle(KindIndex(idx as u16))
             }
             Some(KindPreset::Gradient(follower)) => {
+                if v.carries.is_some() {
+                    return Err(ck.err(
+                        format!("{at}.carries"),
+                        "a point agent (kind \"gradient\") cannot carry a source",
+                    ));
+                }
                 if v.gain.is_some() {
                     return Err(ck.err(
                         format!("{at}.gain"),
@@ -273,9 +308,13 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
                 return Err(ck.err(
                     format!("{at}.kind"),
                     format!(
-                        "unknown kind \"{}\"; known kinds: {}",
+                        "unknown kind \"{}\"; known kinds: {}{}",
                         v.kind,
-                        KIND_NAMES.join(", ")
+                        KIND_NAMES.join(", "),
+                        custom
+                            .iter()
+                            .map(|c| format!(", {}", c.name))
+                            .collect::<String>()
                     ),
                 ));
             }
@@ -376,16 +415,235 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             return Err(ck.err("render.frame_every", "must be at least 1"));
         }
     }
+    let mutual = match raw.mutual {
+        Some(m) => MutualSettings {
+            method: m.method,
+            cell: match m.cell {
+                Some(c) => Some(ck.positive("mutual.cell", c)?),
+                None => None,
+            },
+        },
+        None => MutualSettings::default(),
+    };
+    if let Some(cell) = mutual.cell {
+        let size = bounds.size();
+        if size.x / cell > 4096.0 || size.y / cell > 4096.0 {
+            return Err(ck.err(
+                "mutual.cell",
+                format!("{cell} makes a grid of more than 4096 cells on a side"),
+            ));
+        }
+    }
+    let noise = match raw.noise {
+        Some(n) => {
+            let sd = |name: &str, v: f64| -> Result<f64, ScenarioError> {
+                ck.finite(name, v)?;
+                if v < 0.0 {
+                    return Err(ck.err(name, format!("{v} is negative")));
+                }
+                Ok(v)
+            };
+            NoiseSettings {
+                seed: raw.seed,
+                sensor: sd("noise.sensor", n.sensor)?,
+                motor: sd("noise.motor", n.motor)?,
+            }
+        }
+        None => NoiseSettings {
+            seed: raw.seed,
+            ..NoiseSettings::default()
+        },
+    };
     let config = SimConfig {
         bounds,
         sources: Sources(sources),
         kinds: VehicleKinds(kinds),
+        mutual,
+        noise,
     };
     Ok(Scenario {
         raw,
         config,
         n_agents,
         entries,
+    })
+}
+
+fn check_shape(ck: &Checker<'_>, at: &str, shape: FieldShape) -> Result<(), ScenarioError> {
+    match shape {
+        FieldShape::Gaussian { sigma } => ck.positive(&format!("{at}.sigma"), sigma).map(|_| ()),
+        FieldShape::InverseSquare { core } => ck.positive(&format!("{at}.core"), core).map(|_| ()),
+    }
+}
+
+fn check_response(ck: &Checker<'_>, at: &str, r: Response) -> Result<Response, ScenarioError> {
+    match r {
+        Response::Linear => {}
+        Response::Inhibitory { level } => {
+            ck.finite(&format!("{at}.level"), level)?;
+        }
+        Response::Sigmoid { threshold, slope } => {
+            ck.finite(&format!("{at}.threshold"), threshold)?;
+            ck.finite(&format!("{at}.slope"), slope)?;
+        }
+        Response::Peaked { center, width } => {
+            ck.finite(&format!("{at}.center"), center)?;
+            ck.positive(&format!("{at}.width"), width)?;
+        }
+    }
+    Ok(r)
+}
+
+/// A kind spelled out in full, checked: the wiring is sensors × motors.
+fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams, ScenarioError> {
+    let mut params = VehicleParams::seed_body(&k.name);
+    if k.name.is_empty() || preset(&k.name).is_some() {
+        return Err(ck.err(
+            format!("{at}.name"),
+            format!("{:?} is empty or the name of a preset kind", k.name),
+        ));
+    }
+    if k.sensors.is_empty() || k.sensors.len() > MAX_SENSORS {
+        return Err(ck.err(
+            format!("{at}.sensors"),
+            format!(
+                "a kind has 1 to {MAX_SENSORS} sensors, not {}",
+                k.sensors.len()
+            ),
+        ));
+    }
+    params.sensors = k
+        .sensors
+        .iter()
+        .enumerate()
+        .map(|(i, s)| {
+            Ok(SensorSpec {
+                position: ck.point(&format!("{at}.sensors[{i}].position"), s.position)?,
+                gain: ck.finite(&format!("{at}.sensors[{i}].gain"), s.gain.unwrap_or(10.0))?,
+                modality: s.modality,
+            })
+        })
+        .collect::<Result<_, ScenarioError>>()?;
+    if k.wiring.len() != k.sensors.len() {
+        return Err(ck.err(
+            format!("{at}.wiring"),
+            format!(
+                "the wiring has {} rows but the kind has {} sensors: one row per sensor",
+                k.wiring.len(),
+                k.sensors.len()
+            ),
+        ));
+    }
+    if let Some(rs) = &k.responses {
+        if k.response.is_some() {
+            return Err(ck.err(at, "give `response` or `responses`, not both"));
+        }
+        if rs.len() != k.wiring.len() || rs.iter().any(|r| r.len() != N_MOTORS) {
+            return Err(ck.err(
+                format!("{at}.responses"),
+                format!(
+                    "must be shaped like the wiring: {} rows of {N_MOTORS}",
+                    k.wiring.len()
+                ),
+            ));
+        }
+    }
+    params.connections.clear();
+    for (i, row) in k.wiring.iter().enumerate() {
+        if row.len() != N_MOTORS {
+            return Err(ck.err(
+                format!("{at}.wiring[{i}]"),
+                format!(
+                    "has {} entries but a vehicle has {N_MOTORS} motors (left, right)",
+                    row.len()
+                ),
+            ));
+        }
+        for (m, &weight) in row.iter().enumerate() {
+            let weight = ck.finite(&format!("{at}.wiring[{i}][{m}]"), weight)?;
+            let response = match (&k.responses, k.response) {
+                (Some(rs), _) => rs[i][m],
+                (None, Some(r)) => r,
+                (None, None) => Response::Linear,
+            };
+            let field = if k.responses.is_some() {
+                format!("{at}.responses[{i}][{m}]")
+            } else {
+                format!("{at}.response")
+            };
+            let response = check_response(ck, &field, response)?;
+            if weight != 0.0 {
+                params.connections.push(Connection {
+                    sensor: i,
+                    motor: m,
+                    weight,
+                    response,
+                });
+            }
+        }
+    }
+    if let Some(bias) = &k.bias {
+        if bias.len() != N_MOTORS {
+            return Err(ck.err(
+                format!("{at}.bias"),
+                format!(
+                    "has {} entries but a vehicle has {N_MOTORS} motors",
+                    bias.len()
+                ),
+            ));
+        }
+        for (m, b) in bias.iter().enumerate() {
+            params.bias[m] = ck.finite(&format!("{at}.bias[{m}]"), *b)?;
+        }
+    }
+    for (name, value, slot) in [
+        ("body_diameter", k.body_diameter, &mut params.body_diameter),
+        ("wheel_radius", k.wheel_radius, &mut params.wheel_radius),
+        ("position_step", k.position_step, &mut params.position_step),
+        ("heading_step", k.heading_step, &mut params.heading_step),
+    ] {
+        if let Some(v) = value {
+            *slot = ck.positive(&format!("{at}.{name}"), v)?;
+        }
+    }
+    params.check().map_err(|m| ck.err(at, m))?;
+    Ok(params)
+}
+
+fn motion(ck: &Checker<'_>, at: &str, m: &RawMotion) -> Result<Motion, ScenarioError> {
+    Ok(match m {
+        RawMotion::Linear { velocity } => Motion::Linear {
+            velocity: ck.point(&format!("{at}.velocity"), *velocity)?,
+        },
+        RawMotion::Orbit {
+            centre,
+            radius,
+            period,
+            phase,
+        } => Motion::Orbit {
+            centre: ck.point(&format!("{at}.centre"), *centre)?,
+            radius: ck.positive(&format!("{at}.radius"), *radius)?,
+            period: ck.positive(&format!("{at}.period"), *period)?,
+            phase: ck.finite(&format!("{at}.phase"), *phase)?,
+        },
+        RawMotion::Waypoints {
+            points,
+            speed,
+            looped,
+        } => {
+            if points.is_empty() || points.len() > 10_000 {
+                return Err(ck.err(format!("{at}.points"), "list 1 to 10,000 points"));
+            }
+            Motion::Waypoints {
+                points: points
+                    .iter()
+                    .enumerate()
+                    .map(|(i, p)| ck.point(&format!("{at}.points[{i}]"), *p))
+                    .collect::<Result<_, _>>()?,
+                speed: ck.positive(&format!("{at}.speed"), *speed)?,
+                looped: *looped,
+            }
+        }
     })
 }
 
