@@ -42,6 +42,26 @@ pub struct SensorReadings(pub [f64; MAX_SENSORS]);
 #[derive(Component, Clone, Copy, Debug, PartialEq, Default, Serialize, Deserialize)]
 pub struct WheelSpeeds(pub [f64; N_MOTORS]);
 
+/// The sine and cosine of a vehicle's heading, kept beside it so that sensing reuses the
+/// values the last integration computed instead of calling `sin_cos` again. Always equal to
+/// `pose.heading.sin_cos()`; it is derived state, rebuilt from the pose on restore.
+#[derive(Component, Clone, Copy, Debug, PartialEq)]
+pub struct HeadingTrig {
+    /// `sin(heading)`.
+    pub sin: f64,
+    /// `cos(heading)`.
+    pub cos: f64,
+}
+
+impl HeadingTrig {
+    /// The values for `heading`.
+    #[inline]
+    pub fn of(heading: f64) -> Self {
+        let (sin, cos) = heading.sin_cos();
+        HeadingTrig { sin, cos }
+    }
+}
+
 /// A differential-drive Braitenberg vehicle: sensors wired to two wheels.
 #[derive(Component, Clone, Copy, Debug, Default)]
 pub struct Vehicle;

@@ -2,7 +2,7 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::components::{GradientFollower, KindIndex, Pose, Vehicle, WheelSpeeds};
+use crate::components::{GradientFollower, HeadingTrig, KindIndex, Pose, Vehicle, WheelSpeeds};
 use crate::parallel::{Parallelism, for_each_agent};
 use crate::resources::{Sources, VehicleKinds, VehicleParams, WorldBounds};
 
@@ -11,7 +11,11 @@ use crate::resources::{Sources, VehicleKinds, VehicleParams, WorldBounds};
 /// The heading is updated first, and the position then moves along the new heading, as the
 /// seed's `updatePosition` does.
 #[inline]
-pub fn integrate_pose(params: &VehicleParams, wheels: &WheelSpeeds, pose: &mut Pose) {
+pub fn integrate_pose(
+    params: &VehicleParams,
+    wheels: &WheelSpeeds,
+    pose: &mut Pose,
+) -> HeadingTrig {
     let [phi_l, phi_r] = wheels.0;
     let ratio = params.wheel_radius / params.body_diameter;
     let forward = ratio * (phi_r + phi_l);
@@ -20,17 +24,18 @@ pub fn integrate_pose(params: &VehicleParams, wheels: &WheelSpeeds, pose: &mut P
     let (s, c) = pose.heading.sin_cos();
     pose.position.x += params.position_step * forward * c;
     pose.position.y += params.position_step * forward * s;
+    HeadingTrig { sin: s, cos: c }
 }
 
 /// Moves every vehicle by its wheel speeds.
 pub fn integrate_kinematics(
     kinds: Res<VehicleKinds>,
     par: Res<Parallelism>,
-    mut query: Query<(&WheelSpeeds, &KindIndex, &mut Pose), With<Vehicle>>,
+    mut query: Query<(&WheelSpeeds, &KindIndex, &mut Pose, &mut HeadingTrig), With<Vehicle>>,
 ) {
     let kinds = &kinds.0;
-    for_each_agent!(query, *par, |(wheels, kind, mut pose)| {
-        integrate_pose(&kinds[kind.0 as usize], wheels, &mut pose);
+    for_each_agent!(query, *par, |(wheels, kind, mut pose, mut trig)| {
+        *trig = integrate_pose(&kinds[kind.0 as usize], wheels, &mut pose);
     });
 }
 

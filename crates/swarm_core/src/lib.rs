@@ -28,8 +28,8 @@ mod sim;
 mod wrap;
 
 pub use components::{
-    AgentId, GradientFollower, KindIndex, MAX_SENSORS, N_MOTORS, Pose, SensorReadings, Vehicle,
-    WheelSpeeds,
+    AgentId, GradientFollower, HeadingTrig, KindIndex, MAX_SENSORS, N_MOTORS, Pose, SensorReadings,
+    Vehicle, WheelSpeeds,
 };
 pub use field::{FieldShape, Modality, Motion, Source};
 pub use kinematics::{follow_gradient, integrate_kinematics, integrate_pose};

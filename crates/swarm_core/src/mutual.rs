@@ -24,11 +24,18 @@ use crate::wrap::Boundary;
 /// Above this many emitters in a group, `Auto` uses the grid (when it can).
 pub const GRID_THRESHOLD: usize = 2000;
 
+/// Groups larger than this are splatted in [`SPLAT_CHUNKS`] chunks.
+const SPLAT_CHUNK_THRESHOLD: usize = 8192;
+
+/// The number of chunks a large group is splatted in (fixed, so results do not depend on
+/// the thread count).
+const SPLAT_CHUNKS: usize = 8;
+
 /// The most grid nodes along one axis.
 const MAX_GRID_SIDE: usize = 4096;
 
 /// Kernel taps stop where the kernel falls below this fraction of its peak.
-const KERNEL_CUTOFF: f64 = 1e-8;
+const KERNEL_CUTOFF: f64 = 1e-7;
 
 /// One emitting vehicle.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -66,8 +73,6 @@ pub struct MutualField {
     pub settings: MutualSettings,
     /// One group per (shape, modality).
     pub groups: Vec<EmissionGroup>,
-    /// Scratch: emitters by agent id.
-    slots: Vec<Option<(usize, Emitter)>>,
 }
 
 impl MutualField {
@@ -76,7 +81,6 @@ impl MutualField {
         MutualField {
             settings,
             groups: Vec::new(),
-            slots: Vec::new(),
         }
     }
 
@@ -193,42 +197,60 @@ impl GaussianGrid {
         (self.nx, self.ny)
     }
 
-    /// The node index and weight pairs of a bilinear stencil at `p`, or `None` off the grid.
+    /// The grid's shape, which the stencils need.
+    fn geometry(&self) -> Geometry {
+        Geometry {
+            nx: self.nx,
+            ny: self.ny,
+            h: self.h,
+            origin: self.origin,
+            periodic: self.periodic,
+        }
+    }
+
     #[inline]
     fn stencil(&self, p: DVec2) -> Option<[(usize, f64); 4]> {
-        let u = (p - self.origin) / self.h;
-        if !u.is_finite() {
-            return None;
-        }
-        let (fx, fy) = (u.x.floor(), u.y.floor());
-        let (tx, ty) = (u.x - fx, u.y - fy);
-        let (nx, ny) = (self.nx as i64, self.ny as i64);
-        let (mut i0, mut j0) = (fx as i64, fy as i64);
-        let (mut i1, mut j1) = (i0 + 1, j0 + 1);
-        if self.periodic {
-            i0 = i0.rem_euclid(nx);
-            i1 = i1.rem_euclid(nx);
-            j0 = j0.rem_euclid(ny);
-            j1 = j1.rem_euclid(ny);
-        } else if i0 < 0 || j0 < 0 || i1 >= nx || j1 >= ny {
-            return None;
-        }
-        let at = |i: i64, j: i64| (j * nx + i) as usize;
-        Some([
-            (at(i0, j0), (1.0 - tx) * (1.0 - ty)),
-            (at(i1, j0), tx * (1.0 - ty)),
-            (at(i0, j1), (1.0 - tx) * ty),
-            (at(i1, j1), tx * ty),
-        ])
+        self.geometry().stencil(p)
     }
 
     /// Splats `emitters` in order and blurs, rows and then columns in parallel.
     pub fn build(&mut self, emitters: &[Emitter], parallel: bool) {
-        self.values.iter_mut().for_each(|v| *v = 0.0);
-        for e in emitters {
-            if let Some(stencil) = self.stencil(e.position) {
-                for (k, w) in stencil {
-                    self.values[k] += w * e.amplitude;
+        // Large groups are splatted in a fixed number of id-ordered chunks, each into its own
+        // grid, summed in chunk order: the sums do not depend on how many threads ran them.
+        let chunks = if emitters.len() > SPLAT_CHUNK_THRESHOLD {
+            SPLAT_CHUNKS
+        } else {
+            1
+        };
+        let per_chunk = emitters.len().div_ceil(chunks).max(1);
+        let geometry = self.geometry();
+        let splat = |part: &[Emitter], grid: &mut [f64]| {
+            grid.iter_mut().for_each(|v| *v = 0.0);
+            for e in part {
+                if let Some(stencil) = geometry.stencil(e.position) {
+                    for (k, w) in stencil {
+                        grid[k] += w * e.amplitude;
+                    }
+                }
+            }
+        };
+        if chunks == 1 {
+            let mut values = std::mem::take(&mut self.values);
+            splat(emitters, &mut values);
+            self.values = values;
+        } else {
+            let n = self.values.len();
+            let mut partial = vec![0.0; n * chunks];
+            let parts: Vec<&[Emitter]> = emitters.chunks(per_chunk).collect();
+            let splat = &splat;
+            for_rows(&mut partial[..n * parts.len()], n, parallel, |c, grid| {
+                splat(parts[c], grid)
+            });
+            let values = &mut self.values;
+            values.iter_mut().for_each(|v| *v = 0.0);
+            for grid in partial.chunks(n).take(parts.len()) {
+                for (v, p) in values.iter_mut().zip(grid) {
+                    *v += p;
                 }
             }
         }
@@ -289,6 +311,56 @@ impl GaussianGrid {
             Some(stencil) => stencil.iter().map(|&(k, w)| w * self.values[k]).sum(),
             None => 0.0,
         }
+    }
+}
+
+/// The shape of a [`GaussianGrid`].
+#[derive(Clone, Copy, Debug)]
+struct Geometry {
+    nx: usize,
+    ny: usize,
+    h: DVec2,
+    origin: DVec2,
+    periodic: bool,
+}
+
+impl Geometry {
+    /// The node index and weight pairs of a bilinear stencil at `p`, or `None` off the grid.
+    #[inline]
+    fn stencil(&self, p: DVec2) -> Option<[(usize, f64); 4]> {
+        let u = (p - self.origin) / self.h;
+        if !u.is_finite() {
+            return None;
+        }
+        let (fx, fy) = (u.x.floor(), u.y.floor());
+        let (tx, ty) = (u.x - fx, u.y - fy);
+        let (nx, ny) = (self.nx as i64, self.ny as i64);
+        let (mut i0, mut j0) = (fx as i64, fy as i64);
+        let (mut i1, mut j1) = (i0 + 1, j0 + 1);
+        if self.periodic {
+            // Positions are wrapped into the world, so an index is at most one period out;
+            // `wrap` avoids an integer division in this hot path.
+            let wrap = |i: i64, n: i64| {
+                if (0..n).contains(&i) {
+                    i
+                } else {
+                    i.rem_euclid(n)
+                }
+            };
+            i0 = wrap(i0, nx);
+            i1 = wrap(i1, nx);
+            j0 = wrap(j0, ny);
+            j1 = wrap(j1, ny);
+        } else if i0 < 0 || j0 < 0 || i1 >= nx || j1 >= ny {
+            return None;
+        }
+        let at = |i: i64, j: i64| (j * nx + i) as usize;
+        Some([
+            (at(i0, j0), (1.0 - tx) * (1.0 - ty)),
+            (at(i1, j0), tx * (1.0 - ty)),
+            (at(i0, j1), (1.0 - tx) * ty),
+            (at(i1, j1), tx * ty),
+        ])
     }
 }
 
@@ -381,35 +453,36 @@ pub fn rebuild_mutual_field(
             })
             .collect();
     }
-    // Emitters by id, then in id order into their groups: the order of the sums is fixed.
-    field.slots.clear();
-    for (id, pose, kind) in &query {
-        let k = kind.0 as usize;
-        if let (Some(g), Some(e)) = (group_of_kind[k], kinds[k].carries) {
-            let i = id.0 as usize;
-            if field.slots.len() <= i {
-                field.slots.resize(i + 1, None);
-            }
-            field.slots[i] = Some((
-                g,
-                Emitter {
-                    id: id.0,
-                    position: pose.position,
-                    amplitude: e.amplitude,
-                },
-            ));
-        }
-    }
-    let n_ids = field.slots.len();
+    // Emitters in id order into their groups, so the order of the sums is fixed. Vehicles
+    // are spawned in id order and share one table, so the query already yields them in id
+    // order; should it not, they are sorted.
+    let n_ids = query
+        .iter()
+        .map(|(id, _, _)| id.0 as usize + 1)
+        .max()
+        .unwrap_or(0);
     for group in &mut field.groups {
         group.emitters.clear();
         group.index_of.clear();
         group.index_of.resize(n_ids, NOT_AN_EMITTER);
     }
-    for (g, e) in field.slots.iter().flatten() {
-        let group = &mut field.groups[*g];
-        group.index_of[e.id as usize] = group.emitters.len() as u32;
-        group.emitters.push(*e);
+    for (id, pose, kind) in &query {
+        let k = kind.0 as usize;
+        if let (Some(g), Some(e)) = (group_of_kind[k], kinds[k].carries) {
+            field.groups[g].emitters.push(Emitter {
+                id: id.0,
+                position: pose.position,
+                amplitude: e.amplitude,
+            });
+        }
+    }
+    for group in &mut field.groups {
+        if !group.emitters.windows(2).all(|w| w[0].id < w[1].id) {
+            group.emitters.sort_unstable_by_key(|e| e.id);
+        }
+        for (k, e) in group.emitters.iter().enumerate() {
+            group.index_of[e.id as usize] = k as u32;
+        }
     }
     let settings = field.settings;
     for group in &mut field.groups {
@@ -494,6 +567,13 @@ mod tests {
                 position: DVec2::new((i as f64 * 0.618) % 2.0, (i as f64 * 0.377) % 2.0),
                 amplitude: 1.0,
             })
+            .collect();
+        let emitters: Vec<Emitter> = emitters
+            .iter()
+            .cycle()
+            .take(20_000)
+            .enumerate()
+            .map(|(i, e)| Emitter { id: i as u32, ..*e })
             .collect();
         let mut a = GaussianGrid::new(&b, 50.0, None);
         let mut c = a.clone();

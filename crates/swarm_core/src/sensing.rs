@@ -3,7 +3,7 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::components::{AgentId, KindIndex, Pose, SensorReadings, Vehicle};
+use crate::components::{AgentId, HeadingTrig, KindIndex, Pose, SensorReadings, Vehicle};
 use crate::field::Modality;
 use crate::mutual::MutualField;
 use crate::parallel::{Parallelism, for_each_agent};
@@ -100,13 +100,22 @@ pub fn sense_light(
     mutual: Res<MutualField>,
     noise: Res<NoiseSettings>,
     clock: Res<SimClock>,
-    mut query: Query<(&AgentId, &Pose, &KindIndex, &mut SensorReadings), With<Vehicle>>,
+    mut query: Query<
+        (
+            &AgentId,
+            &Pose,
+            &HeadingTrig,
+            &KindIndex,
+            &mut SensorReadings,
+        ),
+        With<Vehicle>,
+    >,
 ) {
     let (kinds, sources, bounds, noise) = (&kinds.0, &sources.0, *bounds, *noise);
     let (mutual, step) = ((!mutual.is_empty()).then_some(&*mutual), clock.step);
-    for_each_agent!(query, *par, |(id, pose, kind, mut readings)| {
+    for_each_agent!(query, *par, |(id, pose, trig, kind, mut readings)| {
         let params = &kinds[kind.0 as usize];
-        let turn = pose.heading.sin_cos();
+        let turn = (trig.sin, trig.cos);
         for (k, (slot, sensor)) in readings.0.iter_mut().zip(&params.sensors).enumerate() {
             let at = body_to_world_with(pose, turn, sensor.position);
             let mut value = field_of(sources, &bounds, at, sensor.modality);

@@ -120,9 +120,15 @@ impl Simulation {
         for (idx, agent) in state.agents.into_iter().enumerate() {
             let id = AgentId(idx as u32);
             match agent.body {
-                AgentBody::Vehicle(kind) => {
-                    vehicles.push((id, agent.pose, kind, agent.readings, agent.wheels, Vehicle))
-                }
+                AgentBody::Vehicle(kind) => vehicles.push((
+                    id,
+                    agent.pose,
+                    crate::components::HeadingTrig::of(agent.pose.heading),
+                    kind,
+                    agent.readings,
+                    agent.wheels,
+                    Vehicle,
+                )),
                 AgentBody::Gradient(follower) => followers.push((id, agent.pose, follower)),
             }
         }

@@ -84,10 +84,19 @@ fn reflect_coordinate(x: f64, min: f64, max: f64) -> f64 {
 pub fn wrap_positions(
     bounds: Res<WorldBounds>,
     par: Res<Parallelism>,
-    mut query: Query<&mut Pose>,
+    mut query: Query<(&mut Pose, Option<&mut crate::components::HeadingTrig>)>,
 ) {
     let bounds = *bounds;
-    for_each_agent!(query, *par, |mut pose| apply_boundary(&bounds, &mut pose));
+    for_each_agent!(query, *par, |(mut pose, trig)| {
+        let heading = pose.heading;
+        apply_boundary(&bounds, &mut pose);
+        // A reflecting wall turns the vehicle: its cached trigonometry follows.
+        if let Some(mut trig) = trig
+            && pose.heading.to_bits() != heading.to_bits()
+        {
+            *trig = crate::components::HeadingTrig::of(pose.heading);
+        }
+    });
 }
 
 #[cfg(test)]
