@@ -301,3 +301,165 @@ fn sigint_and_sigterm_stop_cleanly_with_their_exit_codes() {
         assert_eq!(last_step, step / 10 * 10);
     }
 }
+
+/// Reads an NPY file of little-endian float64 as (shape, values).
+fn read_npy(path: &std::path::Path) -> (Vec<usize>, Vec<f64>) {
+    let bytes = fs::read(path).unwrap();
+    assert_eq!(&bytes[..8], b"\x93NUMPY\x01\x00");
+    let header_len = u16::from_le_bytes([bytes[8], bytes[9]]) as usize;
+    assert_eq!(
+        (10 + header_len) % 64,
+        0,
+        "the header is padded to 64 bytes"
+    );
+    let header = std::str::from_utf8(&bytes[10..10 + header_len]).unwrap();
+    assert!(
+        header.contains("'descr': '<f8'") && header.contains("'fortran_order': False"),
+        "{header}"
+    );
+    let shape_text = header
+        .split("'shape': (")
+        .nth(1)
+        .unwrap()
+        .split(')')
+        .next()
+        .unwrap();
+    let shape: Vec<usize> = shape_text
+        .split(',')
+        .filter(|s| !s.trim().is_empty())
+        .map(|s| s.trim().parse().unwrap())
+        .collect();
+    let values: Vec<f64> = bytes[10 + header_len..]
+        .chunks(8)
+        .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+        .collect();
+    assert_eq!(
+        values.len(),
+        shape.iter().product::<usize>(),
+        "the data fills the shape"
+    );
+    (shape, values)
+}
+
+#[test]
+fn npy_trajectories_and_recorded_subsets_hold_the_same_numbers() {
+    let dir = TempDir::new("npy");
+    let path = scenario("swarm_1k.ron");
+    let csv_dir = dir.join("csv");
+    swarm_ok([
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        csv_dir.to_str().unwrap(),
+        "--steps",
+        "25",
+        "--record-every",
+        "10",
+        "--no-frames",
+        "-q",
+    ]);
+    let npy_dir = dir.join("npy");
+    swarm_ok([
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        npy_dir.to_str().unwrap(),
+        "--steps",
+        "25",
+        "--record-every",
+        "10",
+        "--no-frames",
+        "--trajectory-format",
+        "npy",
+        "--record-ids",
+        "3,7,100-102,7",
+        "-q",
+    ]);
+    assert!(!npy_dir.join("trajectory.csv").exists());
+    let (shape, values) = read_npy(&npy_dir.join("trajectory.npy"));
+    // Steps 0, 10, 20 and 25; five distinct vehicles; step, id, x, y, theta.
+    assert_eq!(shape, vec![4, 5, 5]);
+    let rows = read_trajectory(&csv_dir.join("trajectory.csv"));
+    for rec in values.chunks(5) {
+        let (step, id) = (rec[0] as u64, rec[1] as u64);
+        assert!([3, 7, 100, 101, 102].contains(&id));
+        let row = rows.iter().find(|r| r.step == step && r.id == id).unwrap();
+        assert_eq!(
+            [rec[2], rec[3], rec[4]],
+            [row.x, row.y, row.theta],
+            "step {step} id {id}"
+        );
+    }
+    let res = swarm([
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+        "--record-ids",
+        "999,1000",
+    ]);
+    assert_eq!(res.status.code(), Some(2));
+    assert!(
+        stderr(&res).contains("vehicle 1000 does not exist"),
+        "{}",
+        stderr(&res)
+    );
+    let res = swarm([
+        "run",
+        path.to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+        "--record-ids",
+        "5-2",
+    ]);
+    assert_eq!(res.status.code(), Some(2));
+}
+
+#[test]
+fn bench_writes_its_csv_and_plot() {
+    let dir = TempDir::new("bench");
+    let csv = dir.join("bench.csv");
+    let plot = dir.join("bench.png");
+    swarm_ok([
+        "bench",
+        "--agents",
+        "200,2000",
+        "--sources",
+        "1,4",
+        "--threads",
+        "1,2",
+        "--steps",
+        "3",
+        "--repeats",
+        "1",
+        "--csv",
+        csv.to_str().unwrap(),
+        "--plot",
+        plot.to_str().unwrap(),
+        "-q",
+    ]);
+    let text = fs::read_to_string(&csv).unwrap();
+    let mut lines = text.lines();
+    assert_eq!(
+        lines.next().unwrap(),
+        "precision,agents,sources,threads,steps,seconds_per_step,agent_steps_per_s,bytes_per_agent"
+    );
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2 * 2 * 2, "one row per configuration");
+    for r in &rows {
+        assert_eq!(r[0], "f64");
+        let (agents, sps, rate): (f64, f64, f64) = (
+            r[1].parse().unwrap(),
+            r[5].parse().unwrap(),
+            r[6].parse().unwrap(),
+        );
+        assert!(
+            sps > 0.0 && (rate - agents / sps).abs() < 1e-3 * rate,
+            "{r:?}"
+        );
+    }
+    assert!(fs::read(&plot).unwrap().starts_with(b"\x89PNG"));
+    let res = swarm(["bench", "--precision", "f32", "--agents", "10"]);
+    assert_eq!(res.status.code(), Some(2));
+    assert!(stderr(&res).contains("f32"), "{}", stderr(&res));
+}

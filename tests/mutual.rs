@@ -87,3 +87,36 @@ fn a_vehicle_does_not_sense_its_own_source() {
     let r = readings(2, "Exact");
     assert!(r.iter().flatten().all(|v| *v >= 0.0));
 }
+
+/// The same comparison at 100,000 vehicles, where the exact sum takes about a minute:
+/// `cargo test --release --test tests mutual::report -- --ignored --nocapture`.
+#[test]
+#[ignore = "the exact sum at 100,000 vehicles takes about a minute"]
+fn report_the_grid_error_at_a_hundred_thousand_vehicles() {
+    let exact = readings(100_000, "Exact");
+    let grid = readings(100_000, "Grid");
+    let largest = exact.iter().flatten().copied().fold(0.0, f64::max);
+    let worst = exact
+        .iter()
+        .flatten()
+        .zip(grid.iter().flatten())
+        .map(|(e, g)| (e - g).abs())
+        .fold(0.0, f64::max);
+    let diffs: Vec<(f64, f64)> = exact
+        .iter()
+        .zip(&grid)
+        .map(|(e, g)| (e[0] - e[1], g[0] - g[1]))
+        .collect();
+    let rms = (diffs.iter().map(|(e, _)| e * e).sum::<f64>() / diffs.len() as f64).sqrt();
+    let considered: Vec<_> = diffs.iter().filter(|(e, _)| e.abs() > 0.01 * rms).collect();
+    let wrong = considered
+        .iter()
+        .filter(|(e, g)| e.signum() != g.signum())
+        .count();
+    eprintln!(
+        "100k: largest exact reading {largest:.2}, worst grid error {worst:.3e} ({:.3e} of it); {wrong} of {} steering signs differ",
+        worst / largest,
+        considered.len()
+    );
+    assert!(worst <= 1e-3 * largest && wrong == 0);
+}

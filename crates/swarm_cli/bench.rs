@@ -1,4 +1,6 @@
-//! `swarm bench`: speed measured end to end, by running `swarm run` as a child process.
+//! `swarm bench`: the vehicle model over agent counts, source counts and thread counts, and
+//! frames per second of a scenario. Each thread count runs in its own child process, since
+//! bevy's compute pool is sized once per process.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
@@ -11,24 +13,46 @@ use crate::cli::{Verbosity, parse_size};
 /// Arguments of `swarm bench`.
 #[derive(Debug, Args, Clone)]
 pub struct BenchArgs {
-    /// Measure frames per second of this scenario, simulated, drawn, encoded and written.
+    /// Agent counts to run.
+    #[arg(long, value_delimiter = ',', default_value = "1000,10000,100000,1000000",
+          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub agents: Vec<u64>,
+    /// Source counts to run: 1 is the seed's light; K > 1 are K Gaussian lights at random.
+    #[arg(long, value_delimiter = ',', default_value = "1",
+          value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub sources: Vec<u32>,
+    /// Thread counts to run [default: all cores].
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<Vec<u16>>,
+    /// Precisions to run: f64 (f32 is not available yet).
+    #[arg(long, value_delimiter = ',', default_value = "f64")]
+    pub precision: Vec<String>,
+    /// Write the table as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Plot throughput against agent count, log-log.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Instead, measure frames per second of this scenario, simulated, drawn, encoded and
+    /// written.
     #[arg(long, value_name = "SCENARIO")]
-    pub render: PathBuf,
-    /// Frame size as WIDTHxHEIGHT [default: the scenario's].
-    #[arg(long, value_parser = parse_size)]
+    pub render: Option<PathBuf>,
+    /// Frame size as WIDTHxHEIGHT for --render [default: the scenario's].
+    #[arg(long, value_parser = parse_size, requires = "render")]
     pub size: Option<(u32, u32)>,
-    /// Steps per repeat (one frame per step).
-    #[arg(long, default_value_t = 400)]
-    pub steps: u64,
+    /// Steps per repeat [default: 20, or 400 with --render].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub steps: Option<u64>,
     /// Repeats; the median is reported.
-    #[arg(long, default_value_t = 5, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
     pub repeats: u32,
     /// Also time the matplotlib baseline script on the seed's frame, in the same run.
     #[arg(long, value_name = "SCRIPT")]
     pub baseline: Option<PathBuf>,
 }
 
-fn median(mut v: Vec<f64>) -> f64 {
+/// The median.
+pub fn median(mut v: Vec<f64>) -> f64 {
     v.sort_by(f64::total_cmp);
     let n = v.len();
     if n % 2 == 1 {
@@ -86,15 +110,23 @@ fn frames_per_second(
 
 /// `swarm bench`.
 pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
-    if !args.render.is_file() {
-        bail!("{}: no such scenario file", args.render.display());
+    match &args.render {
+        Some(scenario) => bench_render(args, scenario, verbosity),
+        None => crate::bench_model::bench_model(args, verbosity),
+    }
+}
+
+fn bench_render(args: &BenchArgs, render: &Path, verbosity: Verbosity) -> Result<ExitCode> {
+    let steps = args.steps.unwrap_or(400);
+    if !render.is_file() {
+        bail!("{}: no such scenario file", render.display());
     }
     let dir = std::env::temp_dir().join(format!("swarm-bench-{}", std::process::id()));
     std::fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
     let result = (|| -> Result<()> {
         let mut fps = Vec::new();
         for r in 0..args.repeats {
-            let f = frames_per_second(&args.render, args.size, args.steps, &dir)?;
+            let f = frames_per_second(render, args.size, steps, &dir)?;
             if verbosity == Verbosity::Verbose {
                 eprintln!("repeat {r}: {f:.1} frames/s");
             }
@@ -107,8 +139,8 @@ pub fn bench(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
         println!("scenario,size,steps,repeats,median_frames_per_s,min,max");
         println!(
             "{},{size},{},{},{ours:.1},{:.1},{:.1}",
-            args.render.display(),
-            args.steps,
+            render.display(),
+            steps,
             args.repeats,
             fps.iter().copied().fold(f64::INFINITY, f64::min),
             fps.iter().copied().fold(0.0, f64::max)

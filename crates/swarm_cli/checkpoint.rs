@@ -44,6 +44,10 @@ pub struct RunPlan {
     pub max_vehicles: u64,
     /// Frames, if any.
     pub frames: Option<FramePlan>,
+    /// How the trajectory is written.
+    pub trajectory_format: crate::output::TrajectoryFormat,
+    /// The vehicles the trajectory records; all when `None`.
+    pub record_ids: Option<Vec<usize>>,
 }
 
 /// A whole checkpoint.
@@ -140,6 +144,8 @@ mod tests {
                 overrides: vec!["steps=10".into()],
                 max_vehicles: 100,
                 frames: None,
+                trajectory_format: crate::output::TrajectoryFormat::Csv,
+                record_ids: None,
             },
             state: SimState {
                 step: 5,

@@ -65,7 +65,22 @@ pub enum Command {
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: Option<u16>,
     },
-    /// Measure speed: frames per second of a scenario run with frames.
+    /// Run benchmark configurations on this process's threads (what `swarm bench` runs).
+    #[command(hide = true)]
+    BenchWorker {
+        #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+        agents: Vec<u64>,
+        #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..=65536))]
+        sources: Vec<u32>,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
+        steps: u64,
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
+        repeats: u32,
+        #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+        threads: u16,
+    },
+    /// Measure speed: the vehicle model over agent, source and thread counts, or frames per
+    /// second of a scenario with --render.
     Bench(crate::bench::BenchArgs),
     /// Print a shell completion script.
     Completions {
@@ -100,6 +115,12 @@ pub struct RunArgs {
     /// Replace the results of an earlier run in the output directory.
     #[arg(long)]
     pub force: bool,
+    /// Trajectory format: csv (trajectory.csv) or npy (trajectory.npy, for numpy.load).
+    #[arg(long, value_enum, default_value_t = crate::output::TrajectoryFormat::Csv)]
+    pub trajectory_format: crate::output::TrajectoryFormat,
+    /// Record only these vehicles, e.g. 0,5,10-20.
+    #[arg(long, value_parser = crate::output::parse_ids)]
+    pub record_ids: Option<crate::output::IdList>,
     /// Write DIR/checkpoint.bin every K steps, for `swarm resume`.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: Option<u64>,
@@ -291,6 +312,13 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             index,
             threads,
         } => crate::sweep::task(&dir, index, threads, verbosity),
+        Command::BenchWorker {
+            agents,
+            sources,
+            steps,
+            repeats,
+            threads,
+        } => crate::bench_model::worker(&agents, &sources, steps, repeats, usize::from(threads)),
         Command::Bench(args) => crate::bench::bench(&args, verbosity),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "swarm", &mut std::io::stdout());

@@ -1,6 +1,7 @@
 //! The `swarm` command line: run, validate and inspect Braitenberg swarm scenarios.
 
 mod bench;
+mod bench_model;
 mod checkpoint;
 mod cli;
 mod frames;

@@ -166,20 +166,77 @@ pub fn sha256_hex(bytes: &[u8]) -> String {
     digest.iter().map(|b| format!("{b:02x}")).collect()
 }
 
-/// The trajectory CSV, written as the run goes.
+/// How the trajectory is written.
+#[derive(
+    Debug, Clone, Copy, PartialEq, Eq, Default, Serialize, serde::Deserialize, clap::ValueEnum,
+)]
+#[serde(rename_all = "lowercase")]
+pub enum TrajectoryFormat {
+    /// `trajectory.csv`: `step,id,x,y,theta`, floats in shortest round-trip form.
+    #[default]
+    Csv,
+    /// `trajectory.npy`: a little-endian float64 array of shape (records, vehicles, 5) holding
+    /// step, id, x, y and theta, as `numpy.load` reads it.
+    Npy,
+}
+
+impl TrajectoryFormat {
+    /// The file name in the output directory.
+    pub fn file_name(self) -> &'static str {
+        match self {
+            TrajectoryFormat::Csv => "trajectory.csv",
+            TrajectoryFormat::Npy => "trajectory.npy",
+        }
+    }
+}
+
+/// The number of recorded steps of a run of `steps` updates recorded every `every`: step 0,
+/// every multiple of `every`, and the last.
+pub fn n_records(steps: u64, every: u64) -> u64 {
+    1 + steps / every + u64::from(!steps.is_multiple_of(every))
+}
+
+/// The NPY v1.0 header for a float64 array of `shape`, padded to 64 bytes.
+pub fn npy_header(shape: [u64; 3]) -> Vec<u8> {
+    let dict = format!(
+        "{{'descr': '<f8', 'fortran_order': False, 'shape': ({}, {}, {}), }}",
+        shape[0], shape[1], shape[2]
+    );
+    let unpadded = 10 + dict.len() + 1;
+    let total = unpadded.div_ceil(64) * 64;
+    let mut out = Vec::with_capacity(total);
+    out.extend_from_slice(b"\x93NUMPY\x01\x00");
+    out.extend_from_slice(&((total - 10) as u16).to_le_bytes());
+    out.extend_from_slice(dict.as_bytes());
+    out.resize(total - 1, b' ');
+    out.push(b'\n');
+    out
+}
+
+/// The trajectory, written as the run goes.
 pub struct TrajectoryWriter {
     path: PathBuf,
     out: BufWriter<fs::File>,
     line: String,
     bytes: u64,
+    format: TrajectoryFormat,
+    /// The vehicles recorded, in id order; all when `None`.
+    ids: Option<Vec<usize>>,
 }
 
 impl TrajectoryWriter {
-    /// The header line.
+    /// The CSV header line.
     pub const HEADER: &'static str = "step,id,x,y,theta\n";
 
-    /// Creates `path` and writes the header.
-    pub fn create(path: &Path) -> Result<Self> {
+    /// Creates `path` and writes the header: the CSV line, or the NPY header for
+    /// `records` × `vehicles` rows.
+    pub fn create(
+        path: &Path,
+        format: TrajectoryFormat,
+        ids: Option<Vec<usize>>,
+        records: u64,
+        vehicles: u64,
+    ) -> Result<Self> {
         let file =
             fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
         let mut writer = TrajectoryWriter {
@@ -187,13 +244,26 @@ impl TrajectoryWriter {
             out: BufWriter::with_capacity(1 << 20, file),
             line: String::with_capacity(128),
             bytes: 0,
+            format,
+            ids,
         };
-        writer.write_raw(Self::HEADER.as_bytes())?;
+        match format {
+            TrajectoryFormat::Csv => writer.write_raw(Self::HEADER.as_bytes())?,
+            TrajectoryFormat::Npy => {
+                let m = writer.ids.as_ref().map_or(vehicles, |v| v.len() as u64);
+                writer.write_raw(&npy_header([records, m, 5]))?;
+            }
+        }
         Ok(writer)
     }
 
     /// Opens an existing trajectory, cut back to its first `len` bytes, to append to it.
-    pub fn resume(path: &Path, len: u64) -> Result<Self> {
+    pub fn resume(
+        path: &Path,
+        len: u64,
+        format: TrajectoryFormat,
+        ids: Option<Vec<usize>>,
+    ) -> Result<Self> {
         let file = fs::OpenOptions::new()
             .read(true)
             .write(true)
@@ -220,6 +290,8 @@ impl TrajectoryWriter {
             out: BufWriter::with_capacity(1 << 20, file),
             line: String::with_capacity(128),
             bytes: len,
+            format,
+            ids,
         })
     }
 
@@ -231,22 +303,55 @@ impl TrajectoryWriter {
         Ok(())
     }
 
-    /// Appends one row per agent for `step`.
-    pub fn record(&mut self, step: u64, poses: &[Pose]) -> Result<()> {
-        use std::fmt::Write as _;
-        for (id, pose) in poses.iter().enumerate() {
-            self.line.clear();
-            let _ = writeln!(
-                self.line,
-                "{step},{id},{},{},{}",
-                pose.position.x, pose.position.y, pose.heading
-            );
-            let line = std::mem::take(&mut self.line);
-            let res = self.write_raw(line.as_bytes());
-            self.line = line;
-            res?;
+    fn row(&mut self, step: u64, id: usize, pose: &Pose) -> Result<()> {
+        match self.format {
+            TrajectoryFormat::Csv => {
+                use std::fmt::Write as _;
+                self.line.clear();
+                let _ = writeln!(
+                    self.line,
+                    "{step},{id},{},{},{}",
+                    pose.position.x, pose.position.y, pose.heading
+                );
+                let line = std::mem::take(&mut self.line);
+                let res = self.write_raw(line.as_bytes());
+                self.line = line;
+                res
+            }
+            TrajectoryFormat::Npy => {
+                let mut rec = [0u8; 40];
+                for (k, v) in [
+                    step as f64,
+                    id as f64,
+                    pose.position.x,
+                    pose.position.y,
+                    pose.heading,
+                ]
+                .iter()
+                .enumerate()
+                {
+                    rec[k * 8..k * 8 + 8].copy_from_slice(&v.to_le_bytes());
+                }
+                self.write_raw(&rec)
+            }
         }
-        Ok(())
+    }
+
+    /// Appends one row per recorded vehicle for `step`.
+    pub fn record(&mut self, step: u64, poses: &[Pose]) -> Result<()> {
+        match self.ids.take() {
+            Some(ids) => {
+                let res = ids
+                    .iter()
+                    .try_for_each(|&id| self.row(step, id, &poses[id]));
+                self.ids = Some(ids);
+                res
+            }
+            None => poses
+                .iter()
+                .enumerate()
+                .try_for_each(|(id, pose)| self.row(step, id, pose)),
+        }
     }
 
     /// Flushes and syncs the file, and returns its length.
@@ -260,4 +365,36 @@ impl TrajectoryWriter {
             .with_context(|| format!("cannot sync {}", self.path.display()))?;
         Ok(self.bytes)
     }
+}
+
+/// A list of vehicle ids, sorted and without repeats.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct IdList(pub Vec<usize>);
+
+/// Parses `--record-ids`: `0,5,10-20`, sorted and without repeats.
+pub fn parse_ids(text: &str) -> std::result::Result<IdList, String> {
+    let mut ids = Vec::new();
+    for part in text.split(',') {
+        let part = part.trim();
+        let bad = || format!("{part:?} is not a vehicle id or a range such as 10-20");
+        match part.split_once('-') {
+            Some((a, b)) => {
+                let (a, b): (usize, usize) = (
+                    a.trim().parse().map_err(|_| bad())?,
+                    b.trim().parse().map_err(|_| bad())?,
+                );
+                if b < a || b - a > 100_000_000 {
+                    return Err(format!("the range {part} is empty or too long"));
+                }
+                ids.extend(a..=b);
+            }
+            None => ids.push(part.parse().map_err(|_| bad())?),
+        }
+        if ids.len() > 100_000_000 {
+            return Err("more than 100 million ids".to_string());
+        }
+    }
+    ids.sort_unstable();
+    ids.dedup();
+    Ok(IdList(ids))
 }

@@ -88,6 +88,16 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         .unwrap_or_else(|| default_out_dir(&args.scenario));
     let out_dir = std::path::absolute(&out_dir)
         .with_context(|| format!("cannot resolve {}", out_dir.display()))?;
+    if let Some(ids) = &args.record_ids
+        && let Some(&last) = ids.0.last()
+        && last as u64 >= scenario.n_agents
+    {
+        bail!(
+            "--record-ids: vehicle {last} does not exist; the scenario has {} vehicles (ids 0 to {})",
+            scenario.n_agents,
+            scenario.n_agents.saturating_sub(1)
+        );
+    }
     let frame_plan = crate::frames::plan(args, &scenario, &out_dir)?;
     // Every directory is checked before anything is written.
     check_dir(&out_dir, args.force, "output directory")?;
@@ -126,6 +136,8 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         overrides: specs,
         max_vehicles: args.max_vehicles,
         frames: frame_plan,
+        trajectory_format: args.trajectory_format,
+        record_ids: args.record_ids.clone().map(|l| l.0),
     };
     execute(
         &plan,
@@ -256,7 +268,7 @@ pub(crate) fn execute(
         Some(_) => initial.agents.iter().map(|a| a.body).collect(),
         None => Vec::new(),
     };
-    let trajectory_path = out_dir.join("trajectory.csv");
+    let trajectory_path = out_dir.join(plan.trajectory_format.file_name());
     let mut poses = Vec::new();
     let start: Vec<_> = match plan.frames {
         Some(_) => initial.agents.iter().map(|a| a.pose).collect(),
@@ -265,7 +277,13 @@ pub(crate) fn execute(
     let (mut sim, mut trajectory, mut frames, mut simulate_seconds) = match resume {
         None => {
             let mut sim = Simulation::new(scenario.config.clone(), initial);
-            let mut trajectory = TrajectoryWriter::create(&trajectory_path)?;
+            let mut trajectory = TrajectoryWriter::create(
+                &trajectory_path,
+                plan.trajectory_format,
+                plan.record_ids.clone(),
+                crate::output::n_records(steps, plan.record_every),
+                scenario.n_agents,
+            )?;
             sim.poses_into(&mut poses);
             trajectory.record(0, &poses)?;
             let frames = match &plan.frames {
@@ -284,7 +302,12 @@ pub(crate) fn execute(
         Some(ck) => {
             drop(initial);
             let sim = Simulation::restore(scenario.config.clone(), ck.state);
-            let trajectory = TrajectoryWriter::resume(&trajectory_path, ck.trajectory_len)?;
+            let trajectory = TrajectoryWriter::resume(
+                &trajectory_path,
+                ck.trajectory_len,
+                plan.trajectory_format,
+                plan.record_ids.clone(),
+            )?;
             let frames = match (&plan.frames, &ck.frames) {
                 (Some(fp), Some(saved)) => Some(FrameWriter::start(
                     fp,

@@ -487,6 +487,8 @@ pub fn task(
         overrides: specs,
         max_vehicles: swarm_scenario::DEFAULT_MAX_VEHICLES,
         frames: None,
+        trajectory_format: crate::output::TrajectoryFormat::Csv,
+        record_ids: None,
     };
     execute(
         &plan,

@@ -48,6 +48,6 @@ pub use color::{Rgb, SENSOR_RED, distance_to_red, field_color, kind_color};
 pub use encode::encode_png;
 pub use frame::{FULL_LOOK_LIMIT, FrameJob, RenderSettings, Renderer, Style};
 pub use layers::{CONTOUR_LEVELS, ticks};
-pub use plot::{PlotError, PlotInput, plot_metric, plot_run};
+pub use plot::{PlotError, PlotInput, plot_metric, plot_run, plot_throughput};
 pub use text::FONT_BYTES;
 pub use view::Viewport;
