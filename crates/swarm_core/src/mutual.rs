@@ -59,12 +59,7 @@ pub struct EmissionGroup {
     pub emitters: Vec<Emitter>,
     /// The blurred grid, when the group is read from one.
     pub grid: Option<GaussianGrid>,
-    /// For each agent id, its position in `emitters`, if it is one.
-    pub index_of: Vec<u32>,
 }
-
-/// Marks an agent that is not an emitter of a group in [`EmissionGroup::index_of`].
-const NOT_AN_EMITTER: u32 = u32::MAX;
 
 /// The field of carried sources, rebuilt every tick.
 #[derive(Resource, Clone, Debug, Default)]
@@ -82,6 +77,24 @@ impl MutualField {
             settings,
             groups: Vec::new(),
         }
+    }
+
+    /// What a vehicle carrying `emission` contributes to its own sensor at body-frame
+    /// `offset` of modality `modality` through the groups read from a grid, which include
+    /// every emitter; the exact sum leaves the vehicle out by itself.
+    pub fn own_contribution(
+        &self,
+        emission: Option<crate::resources::Emission>,
+        modality: Modality,
+        offset: DVec2,
+    ) -> f64 {
+        let Some(e) = emission else { return 0.0 };
+        self.groups
+            .iter()
+            .filter(|g| g.grid.is_some() && g.modality == modality)
+            .filter(|g| e.modality == modality && g.shape == e.shape)
+            .map(|g| e.amplitude * shape_value(g.shape, offset.length_squared()))
+            .sum()
     }
 
     /// Whether any vehicle carries a source.
@@ -103,14 +116,9 @@ impl MutualField {
                 e.amplitude * shape_value(group.shape, d.x * d.x + d.y * d.y)
             };
             match &group.grid {
-                Some(grid) => {
-                    total += grid.sample(at);
-                    if let Some(&k) = group.index_of.get(own as usize)
-                        && k != NOT_AN_EMITTER
-                    {
-                        total -= value_at(&group.emitters[k as usize]);
-                    }
-                }
+                // The vehicle's own contribution is taken off by the caller, from
+                // [`MutualField::own_contribution`].
+                Some(grid) => total += grid.sample(at),
                 None => {
                     for e in &group.emitters {
                         if e.id != own {
@@ -449,22 +457,14 @@ pub fn rebuild_mutual_field(
                 shape,
                 emitters: Vec::new(),
                 grid: None,
-                index_of: Vec::new(),
             })
             .collect();
     }
     // Emitters in id order into their groups, so the order of the sums is fixed. Vehicles
     // are spawned in id order and share one table, so the query already yields them in id
     // order; should it not, they are sorted.
-    let n_ids = query
-        .iter()
-        .map(|(id, _, _)| id.0 as usize + 1)
-        .max()
-        .unwrap_or(0);
     for group in &mut field.groups {
         group.emitters.clear();
-        group.index_of.clear();
-        group.index_of.resize(n_ids, NOT_AN_EMITTER);
     }
     for (id, pose, kind) in &query {
         let k = kind.0 as usize;
@@ -479,9 +479,6 @@ pub fn rebuild_mutual_field(
     for group in &mut field.groups {
         if !group.emitters.windows(2).all(|w| w[0].id < w[1].id) {
             group.emitters.sort_unstable_by_key(|e| e.id);
-        }
-        for (k, e) in group.emitters.iter().enumerate() {
-            group.index_of[e.id as usize] = k as u32;
         }
     }
     let settings = field.settings;

@@ -113,6 +113,21 @@ pub fn sense_light(
 ) {
     let (kinds, sources, bounds, noise) = (&kinds.0, &sources.0, *bounds, *noise);
     let (mutual, step) = ((!mutual.is_empty()).then_some(&*mutual), clock.step);
+    // What each kind's own carried source adds at each of its sensors through the grid,
+    // computed once per tick instead of once per sensor.
+    let own: Vec<[f64; crate::MAX_SENSORS]> = match mutual {
+        Some(m) => kinds
+            .iter()
+            .map(|k| {
+                let mut row = [0.0; crate::MAX_SENSORS];
+                for (slot, s) in row.iter_mut().zip(&k.sensors) {
+                    *slot = m.own_contribution(k.carries, s.modality, s.position);
+                }
+                row
+            })
+            .collect(),
+        None => Vec::new(),
+    };
     for_each_agent!(query, *par, |(id, pose, trig, kind, mut readings)| {
         let params = &kinds[kind.0 as usize];
         let turn = (trig.sin, trig.cos);
@@ -120,7 +135,8 @@ pub fn sense_light(
             let at = body_to_world_with(pose, turn, sensor.position);
             let mut value = field_of(sources, &bounds, at, sensor.modality);
             if let Some(mutual) = mutual {
-                value += mutual.sample(&bounds, sensor.modality, at, id.0);
+                value +=
+                    mutual.sample(&bounds, sensor.modality, at, id.0) - own[kind.0 as usize][k];
             }
             *slot = sensor.gain * value;
             if noise.sensor > 0.0 {
