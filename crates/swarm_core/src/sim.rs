@@ -171,6 +171,12 @@ impl Simulation {
         self.world.resource_mut::<Parallelism>().enabled = enabled;
     }
 
+    /// The ECS world, for benchmarks and tools that run single systems on it. Changing its
+    /// components or resources outside the schedule voids the invariants the systems keep.
+    pub fn world_mut(&mut self) -> &mut World {
+        &mut self.world
+    }
+
     /// The fixed configuration.
     pub fn config(&self) -> SimConfig {
         SimConfig {
