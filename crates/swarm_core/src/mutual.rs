@@ -340,7 +340,16 @@ impl Geometry {
         if !u.is_finite() {
             return None;
         }
-        let (fx, fy) = (u.x.floor(), u.y.floor());
+        // `floor` without the libm call that baseline x86-64 makes of it; the same value for
+        // every finite input in range.
+        if u.x.abs() > 1e15 || u.y.abs() > 1e15 {
+            return None;
+        }
+        let floor = |v: f64| {
+            let t = v as i64 as f64;
+            if t > v { t - 1.0 } else { t }
+        };
+        let (fx, fy) = (floor(u.x), floor(u.y));
         let (tx, ty) = (u.x - fx, u.y - fy);
         let (nx, ny) = (self.nx as i64, self.ny as i64);
         let (mut i0, mut j0) = (fx as i64, fy as i64);
