@@ -28,10 +28,21 @@ fn readings(n: u64, method: &str) -> Vec<[f64; 2]> {
         .collect()
 }
 
-#[test]
-fn the_grid_meets_its_error_bound_at_ten_thousand_vehicles() {
-    let exact = readings(10_000, "Exact");
-    let grid = readings(10_000, "Grid");
+/// The grid against the exact sum at `n` vehicles.
+struct Comparison {
+    /// The largest exact reading.
+    largest: f64,
+    /// The largest difference between a grid and an exact reading.
+    worst: f64,
+    /// Vehicles whose exact left-right difference exceeds 1% of its RMS.
+    considered: usize,
+    /// Of those, the ones whose grid difference has the other sign.
+    wrong: usize,
+}
+
+fn compare(n: u64) -> Comparison {
+    let exact = readings(n, "Exact");
+    let grid = readings(n, "Grid");
     let largest = exact.iter().flatten().copied().fold(0.0, f64::max);
     let worst = exact
         .iter()
@@ -39,17 +50,6 @@ fn the_grid_meets_its_error_bound_at_ten_thousand_vehicles() {
         .zip(grid.iter().flatten())
         .map(|(e, g)| (e - g).abs())
         .fold(0.0, f64::max);
-    eprintln!(
-        "largest exact reading {largest:.4}, worst grid error {worst:.3e} ({:.3e} of it)",
-        worst / largest
-    );
-    assert!(largest > 1.0, "the swarm barely senses itself: {largest}");
-    assert!(
-        worst <= 1e-3 * largest,
-        "worst error {worst} is more than 1e-3 of {largest}"
-    );
-
-    // The left-right difference, which steers, has the exact sign wherever it matters.
     let diffs: Vec<(f64, f64)> = exact
         .iter()
         .zip(&grid)
@@ -61,17 +61,42 @@ fn the_grid_meets_its_error_bound_at_ten_thousand_vehicles() {
         .iter()
         .filter(|(e, g)| e.signum() != g.signum())
         .count();
-    assert!(
-        considered.len() > 9000,
-        "{} differences above 1% of the RMS",
-        considered.len()
-    );
-    assert_eq!(
+    let c = Comparison {
+        largest,
+        worst,
+        considered: considered.len(),
         wrong,
-        0,
-        "{wrong} of {} steering signs differ",
-        considered.len()
+    };
+    eprintln!(
+        "{n} vehicles: largest exact reading {:.4}, worst grid error {:.3e} ({:.3e} of it); {} of {} steering signs differ",
+        c.largest,
+        c.worst,
+        c.worst / c.largest,
+        c.wrong,
+        c.considered
     );
+    c
+}
+
+#[test]
+fn the_grid_meets_its_error_bound_at_ten_thousand_vehicles() {
+    let Comparison {
+        largest,
+        worst,
+        considered,
+        wrong,
+    } = compare(10_000);
+    assert!(largest > 1.0, "the swarm barely senses itself: {largest}");
+    assert!(
+        worst <= 1e-3 * largest,
+        "worst error {worst} is more than 1e-3 of {largest}"
+    );
+    // The left-right difference, which steers, has the exact sign wherever it matters.
+    assert!(
+        considered > 9000,
+        "{considered} differences above 1% of the RMS"
+    );
+    assert_eq!(wrong, 0, "{wrong} of {considered} steering signs differ");
 }
 
 #[test]
@@ -93,30 +118,11 @@ fn a_vehicle_does_not_sense_its_own_source() {
 #[test]
 #[ignore = "the exact sum at 100,000 vehicles takes about a minute"]
 fn report_the_grid_error_at_a_hundred_thousand_vehicles() {
-    let exact = readings(100_000, "Exact");
-    let grid = readings(100_000, "Grid");
-    let largest = exact.iter().flatten().copied().fold(0.0, f64::max);
-    let worst = exact
-        .iter()
-        .flatten()
-        .zip(grid.iter().flatten())
-        .map(|(e, g)| (e - g).abs())
-        .fold(0.0, f64::max);
-    let diffs: Vec<(f64, f64)> = exact
-        .iter()
-        .zip(&grid)
-        .map(|(e, g)| (e[0] - e[1], g[0] - g[1]))
-        .collect();
-    let rms = (diffs.iter().map(|(e, _)| e * e).sum::<f64>() / diffs.len() as f64).sqrt();
-    let considered: Vec<_> = diffs.iter().filter(|(e, _)| e.abs() > 0.01 * rms).collect();
-    let wrong = considered
-        .iter()
-        .filter(|(e, g)| e.signum() != g.signum())
-        .count();
-    eprintln!(
-        "100k: largest exact reading {largest:.2}, worst grid error {worst:.3e} ({:.3e} of it); {wrong} of {} steering signs differ",
-        worst / largest,
-        considered.len()
-    );
+    let Comparison {
+        largest,
+        worst,
+        wrong,
+        ..
+    } = compare(100_000);
     assert!(worst <= 1e-3 * largest && wrong == 0);
 }

@@ -6,13 +6,7 @@ use std::process::{Command, ExitCode, Stdio};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use glam::DVec2;
-use rand::RngExt;
-use swarm_core::{
-    AgentBody, AgentState, Boundary, FieldShape, KindIndex, MutualSettings, NoiseSettings, Pose,
-    SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, WorldBounds,
-};
-use swarm_scenario::{KindPreset, agent_rng, preset};
+use swarm_core::{Boundary, Simulation};
 
 use crate::bench::{BenchArgs, median};
 use crate::cli::Verbosity;
@@ -77,57 +71,6 @@ fn resident_bytes() -> Option<u64> {
     Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
 }
 
-/// The benchmark world: the seed's 2 × 2 square and its light for K = 1, or K lights of
-/// width comparable to the seed scenarios at random positions, with half the vehicles 2a and
-/// half 2b at random poses.
-fn world(agents: u64, sources: u32) -> (SimConfig, SimState) {
-    let kind = |name: &str| match preset(name) {
-        Some(KindPreset::Vehicle(p)) => p,
-        _ => unreachable!("2a and 2b are vehicle presets"),
-    };
-    let mut rng = agent_rng(0x0053_5741_524d, u64::MAX);
-    let sources: Vec<Source> = if sources == 1 {
-        vec![Source::light(
-            DVec2::ONE,
-            1.0,
-            FieldShape::Gaussian { sigma: 0.1 },
-        )]
-    } else {
-        (0..sources)
-            .map(|_| {
-                let p = DVec2::new(rng.random::<f64>() * 2.0, rng.random::<f64>() * 2.0);
-                Source::light(
-                    p,
-                    1.0 / f64::from(sources),
-                    FieldShape::Gaussian { sigma: 4.0 },
-                )
-            })
-            .collect()
-    };
-    let config = SimConfig {
-        bounds: WorldBounds {
-            min: DVec2::ZERO,
-            max: DVec2::splat(2.0),
-            boundary: Boundary::SeedJump,
-        },
-        sources: Sources(sources),
-        kinds: VehicleKinds(vec![kind("2a"), kind("2b")]),
-        mutual: MutualSettings::default(),
-        noise: NoiseSettings::default(),
-    };
-    let agents = (0..agents)
-        .map(|id| {
-            let mut r = agent_rng(1, id);
-            let pose = Pose {
-                position: DVec2::new(r.random::<f64>() * 2.0, r.random::<f64>() * 2.0),
-                heading: r.random::<f64>() * std::f64::consts::TAU,
-            };
-            AgentState::new(AgentBody::Vehicle(KindIndex((id % 2) as u16)), pose)
-        })
-        .collect();
-    (config, SimState { step: 0, agents })
-}
-
 /// `swarm bench-worker`: runs every configuration on this process's thread count and prints
 /// one CSV row each.
 pub fn worker(
@@ -141,7 +84,7 @@ pub fn worker(
     for &k in sources {
         for &n in agents {
             let before = resident_bytes().unwrap_or(0);
-            let (config, state) = world(n, k);
+            let (config, state) = swarm_bench::vehicle_world(n, k, Boundary::SeedJump);
             let mut sim = Simulation::new(config, state);
             sim.run(2);
             let after = resident_bytes().unwrap_or(0);

@@ -371,6 +371,44 @@ impl TrajectoryWriter {
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct IdList(pub Vec<usize>);
 
+/// Reads a trajectory CSV: checks its header, then hands each row's step, id and position
+/// to `row` in file order. Every error names the file and line; ids must be below
+/// `n_agents`.
+pub fn read_trajectory_csv(
+    path: &Path,
+    n_agents: usize,
+    mut row: impl FnMut(u64, usize, glam::DVec2),
+) -> Result<()> {
+    let text =
+        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
+    let mut lines = text.lines().enumerate();
+    let header = lines.next().map(|(_, l)| l).unwrap_or_default();
+    if !header.starts_with("step,id,x,y,theta") {
+        bail!(
+            "{}:1: expected the header step,id,x,y,theta, found {header:?}",
+            path.display()
+        );
+    }
+    for (k, line) in lines {
+        let bad = || format!("{}:{}: malformed row {line:?}", path.display(), k + 1);
+        let mut cols = line.split(',');
+        let mut next = || cols.next().with_context(bad);
+        let step: u64 = next()?.parse().with_context(bad)?;
+        let id: usize = next()?.parse().with_context(bad)?;
+        let x: f64 = next()?.parse().with_context(bad)?;
+        let y: f64 = next()?.parse().with_context(bad)?;
+        if id >= n_agents {
+            bail!(
+                "{}:{}: agent id {id} but the scenario has {n_agents} agents",
+                path.display(),
+                k + 1
+            );
+        }
+        row(step, id, glam::DVec2::new(x, y));
+    }
+    Ok(())
+}
+
 /// Parses `--record-ids`: `0,5,10-20`, sorted and without repeats.
 pub fn parse_ids(text: &str) -> std::result::Result<IdList, String> {
     let mut ids = Vec::new();

@@ -9,39 +9,13 @@ use swarm_core::AgentBody;
 use swarm_render::{PlotInput, encode_png, plot_run};
 
 use crate::cli::Verbosity;
-use crate::output::write_atomic;
+use crate::output::{read_trajectory_csv, write_atomic};
 use crate::run::load_scenario;
 
 /// Parses a trajectory CSV into per-agent paths.
 fn read_paths(path: &Path, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
-    let text =
-        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines().enumerate();
-    let header = lines.next().map(|(_, l)| l).unwrap_or_default();
-    if !header.starts_with("step,id,x,y,theta") {
-        bail!(
-            "{}:1: expected the header step,id,x,y,theta, found {header:?}",
-            path.display()
-        );
-    }
     let mut paths = vec![Vec::new(); n_agents];
-    for (k, line) in lines {
-        let bad = || format!("{}:{}: malformed row {line:?}", path.display(), k + 1);
-        let mut cols = line.split(',');
-        let mut next = || cols.next().with_context(bad);
-        let step: u64 = next()?.parse().with_context(bad)?;
-        let id: usize = next()?.parse().with_context(bad)?;
-        let x: f64 = next()?.parse().with_context(bad)?;
-        let y: f64 = next()?.parse().with_context(bad)?;
-        if id >= n_agents {
-            bail!(
-                "{}:{}: agent id {id} but the scenario has {n_agents} agents",
-                path.display(),
-                k + 1
-            );
-        }
-        paths[id].push((step, DVec2::new(x, y)));
-    }
+    read_trajectory_csv(path, n_agents, |step, id, p| paths[id].push((step, p)))?;
     Ok(paths)
 }
 

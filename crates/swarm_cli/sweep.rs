@@ -13,7 +13,7 @@ use swarm_scenario::{Limits, RawSlurm, SweepRun, SweepValue};
 
 use crate::checkpoint::{CHECKPOINT_FILE, RunPlan};
 use crate::cli::Verbosity;
-use crate::output::{is_nonempty_dir, sha256_hex, write_atomic};
+use crate::output::{is_nonempty_dir, read_trajectory_csv, sha256_hex, write_atomic};
 use crate::run::{available_memory, execute};
 
 /// `DIR/sweep.json`: the expanded sweep, which every task reads.
@@ -550,29 +550,12 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
         );
     }
     let path = run_dir.join("trajectory.csv");
-    let text =
-        fs::read_to_string(&path).with_context(|| format!("cannot read {}", path.display()))?;
     let n = scenario.n_agents as usize;
     let mut last: Vec<Option<(u64, glam::DVec2)>> = vec![None; n];
     let (mut dist_sum, mut dist_n, mut near_n) = (0.0, 0u64, 0u64);
     let (mut speed_sum, mut speed_n) = (0.0, 0u64);
     let size = bounds.size();
-    for (k, line) in text.lines().enumerate().skip(1) {
-        let bad = || format!("{}:{}: malformed row", path.display(), k + 1);
-        let mut cols = line.split(',');
-        let mut next = || cols.next().with_context(bad);
-        let step: u64 = next()?.parse().with_context(bad)?;
-        let id: usize = next()?.parse().with_context(bad)?;
-        let x: f64 = next()?.parse().with_context(bad)?;
-        let y: f64 = next()?.parse().with_context(bad)?;
-        if id >= n {
-            bail!(
-                "{}:{}: agent {id} but the scenario has {n}",
-                path.display(),
-                k + 1
-            );
-        }
-        let p = glam::DVec2::new(x, y);
+    read_trajectory_csv(&path, n, |step, id, p| {
         let d = nearest(sources, &bounds, step, p);
         dist_sum += d;
         dist_n += 1;
@@ -586,7 +569,7 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
             }
         }
         last[id] = Some((step, p));
-    }
+    })?;
     if dist_n == 0 {
         bail!("{} holds no rows", path.display());
     }

@@ -1,4 +1,5 @@
-//! Worlds for swarm's benchmarks: random 2a and 2b vehicles on the seed's light.
+//! Worlds for swarm's benchmarks, shared by the criterion benches here and by `swarm bench`:
+//! random 2a and 2b vehicles on the seed's light or among K lights.
 
 use glam::DVec2;
 use rand::RngExt;
@@ -8,29 +9,46 @@ use swarm_core::{
 };
 use swarm_scenario::{KindPreset, agent_rng, preset};
 
-/// A simulation of `n` vehicles, half 2a and half 2b, at random poses in the seed's world
-/// with its light, on a torus (so no vehicle leaves however long a bench runs).
-pub fn seed_world(n: u64) -> Simulation {
+/// `agents` vehicles, half 2a and half 2b, at random poses in the seed's 2 × 2 world with
+/// edge rule `boundary`: for `sources` = 1 under the seed's light, otherwise among that many
+/// Gaussian lights of width comparable to the seed scenarios at random positions, whose
+/// amplitudes sum to 1.
+pub fn vehicle_world(agents: u64, sources: u32, boundary: Boundary) -> (SimConfig, SimState) {
     let kind = |name: &str| match preset(name) {
         Some(KindPreset::Vehicle(p)) => p,
         _ => unreachable!("2a and 2b are vehicle presets"),
+    };
+    let mut rng = agent_rng(0x0053_5741_524d, u64::MAX);
+    let sources: Vec<Source> = if sources == 1 {
+        vec![Source::light(
+            DVec2::ONE,
+            1.0,
+            FieldShape::Gaussian { sigma: 0.1 },
+        )]
+    } else {
+        (0..sources)
+            .map(|_| {
+                let p = DVec2::new(rng.random::<f64>() * 2.0, rng.random::<f64>() * 2.0);
+                Source::light(
+                    p,
+                    1.0 / f64::from(sources),
+                    FieldShape::Gaussian { sigma: 4.0 },
+                )
+            })
+            .collect()
     };
     let config = SimConfig {
         bounds: WorldBounds {
             min: DVec2::ZERO,
             max: DVec2::splat(2.0),
-            boundary: Boundary::Torus,
+            boundary,
         },
-        sources: Sources(vec![Source::light(
-            DVec2::ONE,
-            1.0,
-            FieldShape::Gaussian { sigma: 0.1 },
-        )]),
+        sources: Sources(sources),
         kinds: VehicleKinds(vec![kind("2a"), kind("2b")]),
         mutual: MutualSettings::default(),
         noise: NoiseSettings::default(),
     };
-    let agents = (0..n)
+    let agents = (0..agents)
         .map(|id| {
             let mut r = agent_rng(1, id);
             let pose = Pose {
@@ -40,5 +58,12 @@ pub fn seed_world(n: u64) -> Simulation {
             AgentState::new(AgentBody::Vehicle(KindIndex((id % 2) as u16)), pose)
         })
         .collect();
-    Simulation::new(config, SimState { step: 0, agents })
+    (config, SimState { step: 0, agents })
+}
+
+/// [`vehicle_world`] with the seed's light on a torus (so no vehicle leaves however long a
+/// bench runs), built.
+pub fn seed_world(n: u64) -> Simulation {
+    let (config, state) = vehicle_world(n, 1, Boundary::Torus);
+    Simulation::new(config, state)
 }

@@ -44,7 +44,9 @@ pub use resources::{
     SensorSpec, SimClock, Sources, VehicleKinds, VehicleParams, WorldBounds,
 };
 pub use schedule::{SimSystems, build_schedule};
-pub use sensing::{body_to_world, field_at, field_of, sense_light, update_sources};
+pub use sensing::{
+    body_to_world, body_to_world_with, field_at, field_of, sense_light, update_sources,
+};
 pub use sim::{AgentBody, AgentState, SimConfig, SimState, Simulation};
 pub use wrap::{Boundary, apply_boundary, wrap_positions};
 

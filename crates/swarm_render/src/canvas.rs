@@ -85,14 +85,10 @@ impl Canvas {
 
     /// Blends a uniform colour through a per-pixel coverage mask of the same size.
     pub fn blend_mask(&mut self, mask: &[u8], color: Rgb) {
-        for (px, &m) in self.data.chunks_exact_mut(3).zip(mask) {
-            if m == 0 {
-                continue;
-            }
-            let a = u32::from(m);
-            for (dst, src) in px.iter_mut().zip(color.0) {
-                let v = u32::from(*dst) * (255 - a) + u32::from(src) * a;
-                *dst = ((v + 127) / 255) as u8;
+        let n = self.data.len() / 3;
+        for (k, &m) in mask.iter().enumerate().take(n) {
+            if m > 0 {
+                self.blend_u8(k, color, m);
             }
         }
     }

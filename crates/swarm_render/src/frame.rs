@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use glam::DVec2;
-use swarm_core::{AgentBody, Pose, SimConfig, VehicleParams, body_to_world};
+use swarm_core::{AgentBody, Pose, SimConfig, VehicleParams, body_to_world_with};
 
 use crate::canvas::{Canvas, DiscSprite, Mask};
 use crate::color::{self, Rgb};
@@ -326,14 +326,15 @@ impl FrameJob {
             match look {
                 Look::Vehicle { kind, color } => {
                     let shape = &s.shapes[*kind];
+                    let turn = pose.heading.sin_cos();
                     let tint = color.mix(color::BACKGROUND, 0.7);
                     canvas.stamp(&shape.body, centre, tint, *color);
                     for wheel in shape.wheels {
-                        let p = s.view.to_pixel(body_to_world(pose, wheel));
+                        let p = s.view.to_pixel(body_to_world_with(pose, turn, wheel));
                         canvas.stamp(&shape.wheel, p, color::WHEEL_BLACK, color::WHEEL_BLACK);
                     }
                     for sensor in &shape.sensors {
-                        let p = s.view.to_pixel(body_to_world(pose, *sensor));
+                        let p = s.view.to_pixel(body_to_world_with(pose, turn, *sensor));
                         canvas.stamp(&shape.sensor, p, color::SENSOR_RED, color::SENSOR_RED);
                     }
                 }

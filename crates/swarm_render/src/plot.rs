@@ -37,6 +37,18 @@ pub struct PlotInput<'a> {
     pub title: &'a str,
 }
 
+/// Plotters draws text with a registered font; the bundled one is registered once.
+fn register_font() {
+    static REGISTER: std::sync::Once = std::sync::Once::new();
+    REGISTER.call_once(|| {
+        let _ = plotters::style::register_font(
+            "sans-serif",
+            FontStyle::Normal,
+            crate::text::FONT_BYTES,
+        );
+    });
+}
+
 fn rgb(c: Rgb) -> RGBColor {
     RGBColor(c.0[0], c.0[1], c.0[2])
 }
@@ -68,15 +80,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
     if paths.iter().all(|(_, p)| p.is_empty()) {
         return Err(PlotError::Empty);
     }
-    // Plotters draws text with a registered font; the bundled one is registered once.
-    static REGISTER: std::sync::Once = std::sync::Once::new();
-    REGISTER.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            crate::text::FONT_BYTES,
-        );
-    });
+    register_font();
 
     let chosen: Vec<usize> = if paths.len() <= MAX_PLOTTED_AGENTS {
         (0..paths.len()).collect()
@@ -309,14 +313,7 @@ pub fn plot_metric(
     if finite.is_empty() {
         return Err(PlotError::Empty);
     }
-    static REGISTER: std::sync::Once = std::sync::Once::new();
-    REGISTER.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            crate::text::FONT_BYTES,
-        );
-    });
+    register_font();
     // Group by x value, in order.
     let mut groups: Vec<(f64, Vec<f64>)> = Vec::new();
     let mut sorted = finite.clone();
@@ -431,14 +428,7 @@ pub fn plot_throughput(
     if all.is_empty() {
         return Err(PlotError::Empty);
     }
-    static REGISTER: std::sync::Once = std::sync::Once::new();
-    REGISTER.call_once(|| {
-        let _ = plotters::style::register_font(
-            "sans-serif",
-            FontStyle::Normal,
-            crate::text::FONT_BYTES,
-        );
-    });
+    register_font();
     let (x0, x1) = all.iter().fold((f64::INFINITY, 0.0f64), |(a, b), p| {
         (a.min(p.0), b.max(p.0))
     });
