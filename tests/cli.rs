@@ -428,6 +428,8 @@ fn bench_writes_its_csv_and_plot() {
         "1,4",
         "--threads",
         "1,2",
+        "--precision",
+        "f64,f32",
         "--steps",
         "3",
         "--repeats",
@@ -445,9 +447,10 @@ fn bench_writes_its_csv_and_plot() {
         "precision,agents,sources,threads,steps,seconds_per_step,agent_steps_per_s,bytes_per_agent"
     );
     let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
-    assert_eq!(rows.len(), 2 * 2 * 2, "one row per configuration");
+    assert_eq!(rows.len(), 2 * 2 * 2 * 2, "one row per configuration");
+    let precisions: Vec<&str> = rows.iter().map(|r| r[0]).collect();
+    assert_eq!(precisions.iter().filter(|p| **p == "f32").count(), 8);
     for r in &rows {
-        assert_eq!(r[0], "f64");
         let (agents, sps, rate): (f64, f64, f64) = (
             r[1].parse().unwrap(),
             r[5].parse().unwrap(),
@@ -459,7 +462,9 @@ fn bench_writes_its_csv_and_plot() {
         );
     }
     assert!(fs::read(&plot).unwrap().starts_with(b"\x89PNG"));
-    let res = swarm(["bench", "--precision", "f32", "--agents", "10"]);
-    assert_eq!(res.status.code(), Some(2));
-    assert!(stderr(&res).contains("f32"), "{}", stderr(&res));
+    for bad in [["--precision", "f16"], ["--simd", "neon"]] {
+        let res = swarm(["bench", "--agents", "10", bad[0], bad[1]]);
+        assert_eq!(res.status.code(), Some(2));
+        assert!(stderr(&res).contains(bad[1]), "{}", stderr(&res));
+    }
 }

@@ -6,6 +6,7 @@ mod bad_input;
 mod behaviour;
 mod cli;
 mod mutual;
+mod precision;
 mod render;
 mod resume;
 mod seed;

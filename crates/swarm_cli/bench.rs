@@ -24,9 +24,13 @@ pub struct BenchArgs {
     /// Thread counts to run [default: all cores].
     #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub threads: Option<Vec<u16>>,
-    /// Precisions to run: f64 (f32 is not available yet).
+    /// Precisions to run: f64, f32, or both.
     #[arg(long, value_delimiter = ',', default_value = "f64")]
     pub precision: Vec<String>,
+    /// Force a SIMD path of the packed kernels (baseline, avx2, avx512) instead of the
+    /// widest this CPU runs.
+    #[arg(long, value_name = "PATH")]
+    pub simd: Option<String>,
     /// Write the table as CSV.
     #[arg(long, value_name = "FILE")]
     pub csv: Option<PathBuf>,

@@ -6,7 +6,7 @@ use std::process::{Command, ExitCode, Stdio};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use swarm_core::{Boundary, Simulation};
+use swarm_core::{Boundary, Precision, SimdPath};
 
 use crate::bench::{BenchArgs, median};
 use crate::cli::Verbosity;
@@ -64,110 +64,128 @@ impl Row {
     }
 }
 
-/// Resident memory of this process, from `/proc/self/status`.
-fn resident_bytes() -> Option<u64> {
+/// A field of `/proc/self/status` in bytes: `VmRSS` (resident now) or `VmHWM` (peak).
+fn status_bytes(field: &str) -> Option<u64> {
     let text = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = text.lines().find(|l| l.starts_with("VmRSS:"))?;
+    let line = text.lines().find(|l| l.starts_with(field))?;
     Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
 }
 
-/// `swarm bench-worker`: runs every configuration on this process's thread count and prints
-/// one CSV row each.
+/// `swarm bench-worker`: runs one configuration on this process's thread count and prints
+/// its CSV row. One process per configuration keeps the peak-memory reading its own.
 pub fn worker(
-    agents: &[u64],
-    sources: &[u32],
+    precision: Precision,
+    agents: u64,
+    sources: u32,
     steps: u64,
     repeats: u32,
     threads: usize,
+    simd: Option<SimdPath>,
 ) -> Result<ExitCode> {
     let threads = swarm_core::init_compute_pool(threads);
-    for &k in sources {
-        for &n in agents {
-            let before = resident_bytes().unwrap_or(0);
-            let (config, state) = swarm_bench::vehicle_world(n, k, Boundary::SeedJump);
-            let mut sim = Simulation::new(config, state);
-            sim.run(2);
-            let after = resident_bytes().unwrap_or(0);
-            let mut times = Vec::with_capacity(repeats as usize);
-            for _ in 0..repeats {
-                let t = Instant::now();
-                sim.run(steps);
-                times.push(t.elapsed().as_secs_f64() / steps as f64);
-            }
-            let row = Row {
-                precision: "f64".into(),
-                agents: n,
-                sources: k,
-                threads,
-                steps,
-                seconds_per_step: median(times),
-                bytes_per_agent: after.saturating_sub(before) as f64 / n as f64,
-            };
-            println!("{}", row.csv());
-            drop(sim);
-        }
+    let before = status_bytes("VmRSS:").unwrap_or(0);
+    let mut sim = swarm_bench::vehicle_sim(agents, sources, Boundary::SeedJump, precision);
+    if let Some(path) = simd {
+        sim.set_simd_path(path).map_err(anyhow::Error::msg)?;
     }
+    sim.run(2);
+    let peak = status_bytes("VmHWM:").unwrap_or(0);
+    let mut times = Vec::with_capacity(repeats as usize);
+    for _ in 0..repeats {
+        let t = Instant::now();
+        sim.run(steps);
+        times.push(t.elapsed().as_secs_f64() / steps as f64);
+    }
+    let row = Row {
+        precision: precision.name().into(),
+        agents,
+        sources,
+        threads,
+        steps,
+        seconds_per_step: median(times),
+        bytes_per_agent: peak.saturating_sub(before) as f64 / agents as f64,
+    };
+    println!("{}", row.csv());
+    eprintln!(
+        "# engine {} simd {}",
+        sim.engine().name(),
+        sim.simd_path().name()
+    );
     Ok(ExitCode::SUCCESS)
 }
 
 /// `swarm bench` without `--render`.
 pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
+    let mut precisions = Vec::new();
     for p in &args.precision {
-        match p.as_str() {
-            "f64" => {}
-            "f32" => bail!("--precision f32: the f32 path is not implemented yet; use f64"),
+        precisions.push(match p.as_str() {
+            "f64" => Precision::F64,
+            "f32" => Precision::F32,
             other => bail!("--precision {other:?}: the precisions are f64 and f32"),
-        }
+        });
     }
+    let simd = match &args.simd {
+        Some(name) => Some(parse_simd(name)?),
+        None => None,
+    };
     let steps = args.steps.unwrap_or(20);
     let threads: Vec<u16> = match &args.threads {
         Some(t) => t.clone(),
         None => vec![std::thread::available_parallelism().map_or(1, |n| n.get()) as u16],
     };
-    let list = |v: &[u64]| v.iter().map(u64::to_string).collect::<Vec<_>>().join(",");
     let exe = std::env::current_exe().context("cannot find the swarm executable")?;
     let mut rows = Vec::new();
-    for &t in &threads {
-        let out = Command::new(&exe)
-            .arg("bench-worker")
-            .args(["--agents", &list(&args.agents)])
-            .args([
-                "--sources",
-                &args
-                    .sources
-                    .iter()
-                    .map(u32::to_string)
-                    .collect::<Vec<_>>()
-                    .join(","),
-            ])
-            .args([
-                "--steps",
-                &steps.to_string(),
-                "--repeats",
-                &args.repeats.to_string(),
-            ])
-            .args(["--threads", &t.to_string()])
-            .stderr(Stdio::inherit())
-            .output()
-            .context("cannot start a bench worker")?;
-        if !out.status.success() {
-            bail!("the bench worker with {t} threads failed ({})", out.status);
-        }
-        for line in String::from_utf8_lossy(&out.stdout).lines() {
-            let row =
-                Row::parse(line).with_context(|| format!("the bench worker printed {line:?}"))?;
-            if verbosity != Verbosity::Quiet {
-                eprintln!(
-                    "{:>9} agents {:>5} sources {:>3} threads: {:>10.3} µs/step {:>10.3e} agent-steps/s {:>6.1} B/agent",
-                    row.agents,
-                    row.sources,
-                    row.threads,
-                    row.seconds_per_step * 1e6,
-                    row.agent_steps_per_s(),
-                    row.bytes_per_agent
-                );
+    for &precision in &precisions {
+        for &k in &args.sources {
+            for &n in &args.agents {
+                for &t in &threads {
+                    let mut cmd = Command::new(&exe);
+                    cmd.arg("bench-worker")
+                        .args(["--precision", precision.name()])
+                        .args(["--agents", &n.to_string(), "--sources", &k.to_string()])
+                        .args(["--steps", &steps.to_string()])
+                        .args(["--repeats", &args.repeats.to_string()])
+                        .args(["--threads", &t.to_string()]);
+                    if let Some(path) = simd {
+                        cmd.args(["--simd", path.name()]);
+                    }
+                    let out = cmd
+                        .stderr(Stdio::piped())
+                        .output()
+                        .context("cannot start a bench worker")?;
+                    let stderr = String::from_utf8_lossy(&out.stderr);
+                    if !out.status.success() {
+                        bail!(
+                            "the bench worker for {} {n} agents {k} sources {t} threads failed ({}): {}",
+                            precision.name(),
+                            out.status,
+                            stderr.trim()
+                        );
+                    }
+                    let path_note = stderr
+                        .lines()
+                        .find_map(|l| l.strip_prefix("# "))
+                        .unwrap_or("")
+                        .to_string();
+                    for line in String::from_utf8_lossy(&out.stdout).lines() {
+                        let row = Row::parse(line)
+                            .with_context(|| format!("the bench worker printed {line:?}"))?;
+                        if verbosity != Verbosity::Quiet {
+                            eprintln!(
+                                "{} {:>9} agents {:>4} sources {:>2} threads: {:>11.3} µs/step {:>10.3e} agent-steps/s {:>6.1} B/agent ({path_note})",
+                                row.precision,
+                                row.agents,
+                                row.sources,
+                                row.threads,
+                                row.seconds_per_step * 1e6,
+                                row.agent_steps_per_s(),
+                                row.bytes_per_agent
+                            );
+                        }
+                        rows.push(row);
+                    }
+                }
             }
-            rows.push(row);
         }
     }
     let mut csv = format!("{CSV_HEADER}\n");
@@ -183,6 +201,30 @@ pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
         plot(&rows, path)?;
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// The SIMD path called `name`, if this CPU can run it.
+pub fn parse_simd(name: &str) -> Result<SimdPath> {
+    let supported = || {
+        SimdPath::supported()
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join(", ")
+    };
+    let path = SimdPath::from_name(name).with_context(|| {
+        format!(
+            "--simd {name:?}: the paths are baseline, avx2 and avx512 (this CPU: {})",
+            supported()
+        )
+    })?;
+    if !path.is_supported() {
+        bail!(
+            "--simd {name}: this CPU cannot run it (it can run: {})",
+            supported()
+        );
+    }
+    Ok(path)
 }
 
 fn plot(rows: &[Row], path: &Path) -> Result<()> {

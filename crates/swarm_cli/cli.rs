@@ -68,16 +68,20 @@ pub enum Command {
     /// Run benchmark configurations on this process's threads (what `swarm bench` runs).
     #[command(hide = true)]
     BenchWorker {
-        #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
-        agents: Vec<u64>,
-        #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u32).range(1..=65536))]
-        sources: Vec<u32>,
+        #[arg(long)]
+        precision: String,
+        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+        agents: u64,
+        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+        sources: u32,
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         steps: u64,
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
         repeats: u32,
         #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
         threads: u16,
+        #[arg(long)]
+        simd: Option<String>,
     },
     /// Measure speed: the vehicle model over agent, source and thread counts, or frames per
     /// second of a scenario with --render.
@@ -109,6 +113,10 @@ pub struct RunArgs {
     /// Worker threads [default: all cores]. Results do not depend on it.
     #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
     pub threads: Option<u16>,
+    /// Run the packed kernels on this SIMD path (baseline, avx2, avx512) instead of the widest
+    /// the CPU supports. Results do not depend on it.
+    #[arg(long, value_name = "PATH")]
+    pub simd: Option<String>,
     /// Record the trajectory every K steps (step 0 and the last step always).
     #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..))]
     pub record_every: u64,
@@ -313,12 +321,32 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             threads,
         } => crate::sweep::task(&dir, index, threads, verbosity),
         Command::BenchWorker {
+            precision,
             agents,
             sources,
             steps,
             repeats,
             threads,
-        } => crate::bench_model::worker(&agents, &sources, steps, repeats, usize::from(threads)),
+            simd,
+        } => {
+            let precision = match precision.as_str() {
+                "f32" => swarm_core::Precision::F32,
+                _ => swarm_core::Precision::F64,
+            };
+            let simd = simd
+                .as_deref()
+                .map(crate::bench_model::parse_simd)
+                .transpose()?;
+            crate::bench_model::worker(
+                precision,
+                agents,
+                sources,
+                steps,
+                repeats,
+                usize::from(threads),
+                simd,
+            )
+        }
         Command::Bench(args) => crate::bench::bench(&args, verbosity),
         Command::Completions { shell } => {
             clap_complete::generate(shell, &mut Cli::command(), "swarm", &mut std::io::stdout());

@@ -125,6 +125,13 @@ pub struct Settings {
     pub record_every: u64,
     /// The `--set` overrides, in order.
     pub overrides: Vec<String>,
+    /// `f64` or `f32`.
+    pub precision: &'static str,
+    /// The engine stepping the vehicles: `general`, `packed-f64` or `packed-f32`.
+    pub engine: &'static str,
+    /// The packed kernels' SIMD path (`baseline`, `avx2`, `avx512`), or `none` on the general
+    /// engine.
+    pub simd: &'static str,
 }
 
 /// Timings of a run.

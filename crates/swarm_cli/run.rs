@@ -73,6 +73,11 @@ fn default_out_dir(scenario: &Path) -> PathBuf {
 /// `swarm run`: resolves the plan, checks every directory, then runs from step 0.
 pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let started = Instant::now();
+    let simd = args
+        .simd
+        .as_deref()
+        .map(crate::bench_model::parse_simd)
+        .transpose()?;
     let mut specs = args.set.clone();
     if let Some(steps) = args.steps {
         specs.push(format!("steps={steps}"));
@@ -144,6 +149,7 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         &scenario,
         sha256_hex(&copy),
         None,
+        simd,
         started,
         verbosity,
     )
@@ -215,7 +221,15 @@ pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<
             scenario.n_agents
         );
     }
-    execute(&plan, &scenario, sha, Some(checkpoint), started, verbosity)
+    execute(
+        &plan,
+        &scenario,
+        sha,
+        Some(checkpoint),
+        None,
+        started,
+        verbosity,
+    )
 }
 
 /// Runs `plan` from step 0 or from `resume` to its final step.
@@ -224,6 +238,7 @@ pub(crate) fn execute(
     scenario: &Scenario,
     scenario_sha256: String,
     resume: Option<Checkpoint>,
+    simd: Option<swarm_core::SimdPath>,
     started: Instant,
     verbosity: Verbosity,
 ) -> Result<ExitCode> {
@@ -245,6 +260,10 @@ pub(crate) fn execute(
             threads: threads_used,
             record_every: plan.record_every,
             overrides: plan.overrides.clone(),
+            precision: scenario.config.precision.name(),
+            // Known once the simulation is built, below.
+            engine: "pending",
+            simd: "pending",
         },
         agents: scenario.n_agents,
         status: RunStatus::Running,
@@ -325,6 +344,15 @@ pub(crate) fn execute(
     };
     drop(bodies);
     drop(start);
+    if let Some(path) = simd {
+        sim.set_simd_path(path).map_err(anyhow::Error::msg)?;
+    }
+    manifest.settings.engine = sim.engine().name();
+    manifest.settings.simd = match sim.engine() {
+        swarm_core::Engine::General => "none",
+        swarm_core::Engine::Packed(_) => sim.simd_path().name(),
+    };
+    manifest.write(out_dir)?;
     let first = sim.step() + 1;
     if verbosity == Verbosity::Verbose {
         eprintln!(

@@ -495,6 +495,7 @@ pub fn task(
         &scenario,
         sha256_hex(copy.as_bytes()),
         None,
+        None,
         started,
         verbosity,
     )

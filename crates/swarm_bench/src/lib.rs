@@ -5,15 +5,15 @@ use glam::DVec2;
 use rand::RngExt;
 use swarm_core::{
     AgentBody, AgentState, Boundary, FieldShape, KindIndex, MutualSettings, NoiseSettings, Pose,
-    SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, WorldBounds,
+    Precision, SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, WorldBounds,
 };
 use swarm_scenario::{KindPreset, agent_rng, preset};
 
-/// `agents` vehicles, half 2a and half 2b, at random poses in the seed's 2 × 2 world with
-/// edge rule `boundary`: for `sources` = 1 under the seed's light, otherwise among that many
+/// The configuration of [`vehicle_world`]: 2a and 2b kinds in the seed's 2 × 2 world with
+/// edge rule `boundary`; for `sources` = 1 under the seed's light, otherwise among that many
 /// Gaussian lights of width comparable to the seed scenarios at random positions, whose
 /// amplitudes sum to 1.
-pub fn vehicle_world(agents: u64, sources: u32, boundary: Boundary) -> (SimConfig, SimState) {
+pub fn vehicle_config(sources: u32, boundary: Boundary, precision: Precision) -> SimConfig {
     let kind = |name: &str| match preset(name) {
         Some(KindPreset::Vehicle(p)) => p,
         _ => unreachable!("2a and 2b are vehicle presets"),
@@ -37,7 +37,7 @@ pub fn vehicle_world(agents: u64, sources: u32, boundary: Boundary) -> (SimConfi
             })
             .collect()
     };
-    let config = SimConfig {
+    SimConfig {
         bounds: WorldBounds {
             min: DVec2::ZERO,
             max: DVec2::splat(2.0),
@@ -47,23 +47,46 @@ pub fn vehicle_world(agents: u64, sources: u32, boundary: Boundary) -> (SimConfi
         kinds: VehicleKinds(vec![kind("2a"), kind("2b")]),
         mutual: MutualSettings::default(),
         noise: NoiseSettings::default(),
+        precision,
+    }
+}
+
+/// Vehicle `id` of the bench worlds: kind 2a for even ids, 2b for odd, at a random pose
+/// drawn from its own stream.
+pub fn vehicle(id: u64) -> AgentState {
+    let mut r = agent_rng(1, id);
+    let pose = Pose {
+        position: DVec2::new(r.random::<f64>() * 2.0, r.random::<f64>() * 2.0),
+        heading: r.random::<f64>() * std::f64::consts::TAU,
     };
-    let agents = (0..agents)
-        .map(|id| {
-            let mut r = agent_rng(1, id);
-            let pose = Pose {
-                position: DVec2::new(r.random::<f64>() * 2.0, r.random::<f64>() * 2.0),
-                heading: r.random::<f64>() * std::f64::consts::TAU,
-            };
-            AgentState::new(AgentBody::Vehicle(KindIndex((id % 2) as u16)), pose)
-        })
-        .collect();
+    AgentState::new(AgentBody::Vehicle(KindIndex((id % 2) as u16)), pose)
+}
+
+/// `agents` vehicles ([`vehicle`]) in [`vehicle_config`]'s world, as data.
+pub fn vehicle_world(
+    agents: u64,
+    sources: u32,
+    boundary: Boundary,
+    precision: Precision,
+) -> (SimConfig, SimState) {
+    let config = vehicle_config(sources, boundary, precision);
+    let agents = (0..agents).map(vehicle).collect();
     (config, SimState { step: 0, agents })
+}
+
+/// [`vehicle_world`], built without holding the agents in a `Vec`.
+pub fn vehicle_sim(
+    agents: u64,
+    sources: u32,
+    boundary: Boundary,
+    precision: Precision,
+) -> Simulation {
+    let config = vehicle_config(sources, boundary, precision);
+    Simulation::from_fn(config, 0, agents as usize, |i| vehicle(i as u64))
 }
 
 /// [`vehicle_world`] with the seed's light on a torus (so no vehicle leaves however long a
 /// bench runs), built.
 pub fn seed_world(n: u64) -> Simulation {
-    let (config, state) = vehicle_world(n, 1, Boundary::Torus);
-    Simulation::new(config, state)
+    vehicle_sim(n, 1, Boundary::Torus, Precision::F64)
 }

@@ -1,9 +1,13 @@
 //! The simulation core of swarm: Braitenberg vehicles as an ECS.
 //!
-//! Vehicles are entities with a [`Pose`], a [`KindIndex`] into the shared [`VehicleKinds`],
-//! [`SensorReadings`] and [`WheelSpeeds`]. Each tick runs the systems of [`SimSystems`] in
-//! order: sense, act, integrate, wrap. The crate does no IO; [`SimState`] is the whole
-//! dynamic state as plain data, for checkpoints and tests.
+//! Two engines step the same model ([`Engine`]). On the general systems, vehicles are
+//! entities with a [`Pose`], a [`KindIndex`] into the shared [`VehicleKinds`],
+//! [`SensorReadings`] and [`WheelSpeeds`], and each tick runs the systems of [`SimSystems`]
+//! in order: sense, act, integrate, wrap. The packed engine ([`packed`]) holds vehicles 64 to
+//! an entity and runs the same phases pack by pack with vectorised maths ([`lanes`]), in f64
+//! or f32; it covers every scenario without carried sources, noise, moving sources and
+//! gradient followers. The crate does no IO; [`SimState`] is the whole dynamic state as
+//! plain data, for checkpoints and tests.
 //!
 //! | module | concept |
 //! |---|---|
@@ -12,14 +16,17 @@
 //! | `field` | source shapes and their gradients |
 //! | `sensing`, `motors`, `kinematics`, `wrap` | the systems of one tick |
 //! | `schedule` | the ordered system sets |
-//! | `sim` | the [`Simulation`] wrapper, snapshot and restore |
+//! | `packed`, `lanes` | the packed engine and its reproducible vector maths |
+//! | `sim` | the [`Simulation`] wrapper, engine choice, snapshot and restore |
 
 mod components;
 mod field;
 mod kinematics;
+pub mod lanes;
 mod motors;
 mod mutual;
 mod noise;
+pub mod packed;
 mod parallel;
 mod resources;
 mod schedule;
@@ -33,12 +40,14 @@ pub use components::{
 };
 pub use field::{FieldShape, Modality, Motion, Source};
 pub use kinematics::{follow_gradient, integrate_kinematics, integrate_pose};
+pub use lanes::SimdPath;
 pub use motors::{drive_motors, motor_drive};
 pub use mutual::{
     EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, MutualField, rebuild_mutual_field,
 };
 pub use noise::normal;
-pub use parallel::{PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
+pub use packed::Precision;
+pub use parallel::{PACKED_PARALLEL_THRESHOLD, PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
 pub use resources::{
     ActiveSources, Connection, Emission, MutualMethod, MutualSettings, NoiseSettings, Response,
     SensorSpec, SimClock, Sources, VehicleKinds, VehicleParams, WorldBounds,
@@ -47,14 +56,14 @@ pub use schedule::{SimSystems, build_schedule};
 pub use sensing::{
     body_to_world, body_to_world_with, field_at, field_of, sense_light, update_sources,
 };
-pub use sim::{AgentBody, AgentState, SimConfig, SimState, Simulation};
+pub use sim::{AgentBody, AgentState, Engine, SimConfig, SimState, Simulation};
 pub use wrap::{Boundary, apply_boundary, wrap_positions};
 
 /// The types most users need.
 pub mod prelude {
     pub use crate::{
         AgentBody, AgentState, Boundary, Connection, FieldShape, KindIndex, Modality,
-        MutualSettings, NoiseSettings, Pose, Response, SimConfig, SimState, Simulation, Source,
-        Sources, VehicleKinds, VehicleParams, WorldBounds,
+        MutualSettings, NoiseSettings, Pose, Precision, Response, SimConfig, SimState, Simulation,
+        Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
     };
 }

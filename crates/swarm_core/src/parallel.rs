@@ -7,6 +7,10 @@ use bevy_ecs::resource::Resource;
 /// Dispatching a batch to the task pool costs more than stepping a few thousand vehicles.
 pub const PARALLEL_THRESHOLD: usize = 4096;
 
+/// Below this many vehicles the packed engine steps its packs on the calling thread: a
+/// packed vehicle costs about a tenth of a general one, so dispatch pays off later.
+pub const PACKED_PARALLEL_THRESHOLD: usize = 32_768;
+
 /// Whether per-agent systems run on the compute task pool, chosen once from the agent count.
 ///
 /// The choice never changes results: every per-agent system reads and writes only its own
@@ -20,10 +24,18 @@ pub struct Parallelism {
 }
 
 impl Parallelism {
-    /// The mode for `n_agents` agents.
+    /// The mode for `n_agents` agents on the general systems.
     pub fn for_agents(n_agents: usize) -> Self {
         Parallelism {
             enabled: n_agents >= PARALLEL_THRESHOLD,
+            batch_size: 2048,
+        }
+    }
+
+    /// The mode for `n_agents` vehicles on the packed engine.
+    pub fn for_packed(n_agents: usize) -> Self {
+        Parallelism {
+            enabled: n_agents >= PACKED_PARALLEL_THRESHOLD,
             batch_size: 2048,
         }
     }

@@ -41,12 +41,16 @@ impl WorldBounds {
     }
 }
 
-#[inline]
-fn min_image(d: f64, period: f64) -> f64 {
-    if d.abs() <= 0.5 * period {
+/// The offset `d` folded to the nearest periodic image: the torus's minimum-image convention.
+///
+/// Ties round to even; they cannot occur for points inside the world, where |d| < period.
+#[inline(always)]
+pub(crate) fn min_image<F: crate::lanes::Real>(d: F, period: F) -> F {
+    let folded = d - period * (d / period).round_even();
+    if d.abs() <= F::from_f64(0.5) * period {
         d
     } else {
-        d - period * (d / period).round()
+        folded
     }
 }
 

@@ -6,6 +6,8 @@ use serde::{Deserialize, Serialize};
 use crate::components::{
     AgentId, GradientFollower, KindIndex, Pose, SensorReadings, Vehicle, WheelSpeeds,
 };
+use crate::lanes::{Real, SimdPath};
+use crate::packed::{PackIter, PackedModel, Precision, SimdChoice, VehiclePack, step_packs};
 use crate::parallel::Parallelism;
 use crate::resources::{SimClock, Sources, VehicleKinds, WorldBounds};
 use crate::schedule::build_schedule;
@@ -26,9 +28,10 @@ pub struct AgentState {
     pub body: AgentBody,
     /// Where it is.
     pub pose: Pose,
-    /// Its last readings (vehicles only; zero otherwise).
+    /// Its last readings, for vehicles of the general engine; zero otherwise. Readings are
+    /// functions of the pose and the step, recomputed before use: never state to restore.
     pub readings: SensorReadings,
-    /// Its last wheel speeds (vehicles only; zero otherwise).
+    /// Its last wheel speeds, like `readings`.
     pub wheels: WheelSpeeds,
 }
 
@@ -57,6 +60,29 @@ pub struct SimConfig {
     pub mutual: crate::resources::MutualSettings,
     /// Sensor and motor noise.
     pub noise: crate::resources::NoiseSettings,
+    /// The floating-point type of the state; [`Precision::F32`] needs the packed engine.
+    #[serde(default)]
+    pub precision: Precision,
+}
+
+/// Which systems step the vehicles.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Engine {
+    /// One entity per agent and one system per phase; every feature.
+    General,
+    /// [`crate::packed`]: vehicles in packs, one vectorised pass per tick.
+    Packed(Precision),
+}
+
+impl Engine {
+    /// The name `run.json` records: `general`, `packed-f64` or `packed-f32`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Engine::General => "general",
+            Engine::Packed(Precision::F64) => "packed-f64",
+            Engine::Packed(Precision::F32) => "packed-f32",
+        }
+    }
 }
 
 /// The whole dynamic state of a simulation as plain data: enough, with its [`SimConfig`],
@@ -86,6 +112,7 @@ pub struct SimState {
 ///     kinds: VehicleKinds(vec![kind]),
 ///     mutual: MutualSettings::default(),
 ///     noise: NoiseSettings::default(),
+///     precision: Precision::F64,
 /// };
 /// let start = Pose { position: DVec2::splat(0.5), heading: 0.0 };
 /// let agents = vec![AgentState::new(AgentBody::Vehicle(KindIndex(0)), start)];
@@ -97,48 +124,144 @@ pub struct Simulation {
     world: World,
     schedule: Schedule,
     n_agents: usize,
+    engine: Engine,
 }
 
 impl Simulation {
     /// Builds the world from a configuration and a state.
+    ///
+    /// Scenarios that [`crate::packed::unsupported`] accepts run on the packed engine, the
+    /// others on the general systems.
+    ///
+    /// # Panics
+    ///
+    /// If `config.precision` is [`Precision::F32`] and the scenario needs the general
+    /// engine, which runs in f64 only (scenario validation refuses such scenarios).
     pub fn new(config: SimConfig, state: SimState) -> Self {
+        let agents = &state.agents;
+        Simulation::from_fn(config, state.step, agents.len(), |i| agents[i])
+    }
+
+    /// [`Simulation::new`] for the `n_agents` agents `agent(0)`, `agent(1)`, …, at step
+    /// `step`, without holding them all in a `Vec` first: the packed engine builds its packs
+    /// straight into the ECS table. `agent` is called twice per id and must give the same
+    /// agent both times.
+    ///
+    /// # Panics
+    ///
+    /// As [`Simulation::new`].
+    pub fn from_fn(
+        config: SimConfig,
+        step: u64,
+        n_agents: usize,
+        agent: impl Fn(usize) -> AgentState,
+    ) -> Self {
+        Simulation::build(config, step, n_agents, agent, false)
+    }
+
+    /// [`Simulation::new`] on the general systems even where the packed engine could run,
+    /// to compare the engines and to benchmark the general systems.
+    ///
+    /// # Panics
+    ///
+    /// If `config.precision` is [`Precision::F32`].
+    pub fn new_general(config: SimConfig, state: SimState) -> Self {
+        let agents = &state.agents;
+        Simulation::build(config, state.step, agents.len(), |i| agents[i], true)
+    }
+
+    fn build(
+        config: SimConfig,
+        step: u64,
+        n_agents: usize,
+        agent: impl Fn(usize) -> AgentState,
+        force_general: bool,
+    ) -> Self {
         // Parallel systems need the compute pool; one sized to the machine is made if the
         // caller has not sized it already.
         bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
         let mut world = World::new();
-        let n_agents = state.agents.len();
-        world.insert_resource(config.bounds);
-        world.insert_resource(crate::resources::ActiveSources(config.sources.0.clone()));
-        world.insert_resource(config.sources);
-        world.insert_resource(crate::mutual::MutualField::new(config.mutual));
-        world.insert_resource(config.noise);
-        world.insert_resource(config.kinds);
-        world.insert_resource(SimClock { step: state.step });
-        world.insert_resource(Parallelism::for_agents(n_agents));
-        let mut vehicles = Vec::new();
-        let mut followers = Vec::new();
-        for (idx, agent) in state.agents.into_iter().enumerate() {
-            let id = AgentId(idx as u32);
-            match agent.body {
-                AgentBody::Vehicle(kind) => vehicles.push((
-                    id,
-                    agent.pose,
-                    crate::components::HeadingTrig::of(agent.pose.heading),
-                    kind,
-                    agent.readings,
-                    agent.wheels,
-                    Vehicle,
-                )),
-                AgentBody::Gradient(follower) => followers.push((id, agent.pose, follower)),
+        let mut per_kind = vec![0usize; config.kinds.0.len()];
+        let mut followers = false;
+        for i in 0..n_agents {
+            match agent(i).body {
+                AgentBody::Vehicle(k) => per_kind[usize::from(k.0)] += 1,
+                AgentBody::Gradient(_) => followers = true,
             }
         }
-        world.spawn_batch(vehicles);
-        world.spawn_batch(followers);
+        let why = match force_general {
+            true => Some("a forced general engine"),
+            false => crate::packed::unsupported(&config, followers),
+        };
+        let engine = match (why, config.precision) {
+            (None, precision) => Engine::Packed(precision),
+            (Some(_), Precision::F64) => Engine::General,
+            (Some(why), Precision::F32) => panic!("precision F32 does not support {why}"),
+        };
+        world.insert_resource(config.bounds);
+        world.insert_resource(crate::resources::ActiveSources(config.sources.0.clone()));
+        world.insert_resource(crate::mutual::MutualField::new(config.mutual));
+        world.insert_resource(config.noise);
+        world.insert_resource(SimClock { step });
+        world.insert_resource(match engine {
+            Engine::General => Parallelism::for_agents(n_agents),
+            Engine::Packed(_) => Parallelism::for_packed(n_agents),
+        });
+        world.insert_resource(SimdChoice(SimdPath::detect()));
+        world.insert_resource(config.precision);
+        let agents = (0..n_agents).map(agent);
+        let schedule = match engine {
+            Engine::General => {
+                spawn_general(&mut world, agents);
+                build_schedule()
+            }
+            Engine::Packed(Precision::F64) => {
+                spawn_packed::<f64>(&mut world, &config, agents, &per_kind)
+            }
+            Engine::Packed(Precision::F32) => {
+                spawn_packed::<f32>(&mut world, &config, agents, &per_kind)
+            }
+        };
+        world.insert_resource(config.sources);
+        world.insert_resource(config.kinds);
         Simulation {
             world,
-            schedule: build_schedule(),
+            schedule,
             n_agents,
+            engine,
         }
+    }
+
+    /// The engine stepping this simulation.
+    pub fn engine(&self) -> Engine {
+        self.engine
+    }
+
+    /// The SIMD path of the packed engine's kernels (detected from the CPU at start).
+    pub fn simd_path(&self) -> SimdPath {
+        self.world.resource::<SimdChoice>().0
+    }
+
+    /// Runs the packed kernels on `path` instead of the detected one. Every path gives the
+    /// same bits; this exists to show that, and for benchmarks.
+    ///
+    /// # Errors
+    ///
+    /// If this CPU cannot run `path`.
+    pub fn set_simd_path(&mut self, path: SimdPath) -> Result<(), String> {
+        if !path.is_supported() {
+            return Err(format!(
+                "this CPU cannot run the {} path (it can run: {})",
+                path.name(),
+                SimdPath::supported()
+                    .iter()
+                    .map(|p| p.name())
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            ));
+        }
+        self.world.resource_mut::<SimdChoice>().0 = path;
+        Ok(())
     }
 
     /// The number of agents.
@@ -185,6 +308,7 @@ impl Simulation {
             kinds: self.world.resource::<VehicleKinds>().clone(),
             mutual: self.world.resource::<crate::mutual::MutualField>().settings,
             noise: *self.world.resource::<crate::resources::NoiseSettings>(),
+            precision: *self.world.resource::<Precision>(),
         }
     }
 
@@ -192,9 +316,19 @@ impl Simulation {
     pub fn poses_into(&mut self, out: &mut Vec<Pose>) {
         out.clear();
         out.resize(self.n_agents, Pose::default());
-        let mut query = self.world.query::<(&AgentId, &Pose)>();
-        for (id, pose) in query.iter(&self.world) {
-            out[id.0 as usize] = *pose;
+        match self.engine {
+            Engine::General => {
+                let mut query = self.world.query::<(&AgentId, &Pose)>();
+                for (id, pose) in query.iter(&self.world) {
+                    out[id.0 as usize] = *pose;
+                }
+            }
+            Engine::Packed(Precision::F64) => packed_poses::<f64>(&mut self.world, |id, _, p| {
+                out[id as usize] = p;
+            }),
+            Engine::Packed(Precision::F32) => packed_poses::<f32>(&mut self.world, |id, _, p| {
+                out[id as usize] = p;
+            }),
         }
     }
 
@@ -209,6 +343,14 @@ impl Simulation {
     pub fn snapshot(&mut self) -> SimState {
         let blank = AgentState::new(AgentBody::Vehicle(KindIndex(0)), Pose::default());
         let mut agents = vec![blank; self.n_agents];
+        let mut put = |id: u32, kind: u16, pose: Pose| {
+            agents[id as usize] = AgentState::new(AgentBody::Vehicle(KindIndex(kind)), pose);
+        };
+        match self.engine {
+            Engine::General => {}
+            Engine::Packed(Precision::F64) => packed_poses::<f64>(&mut self.world, &mut put),
+            Engine::Packed(Precision::F32) => packed_poses::<f32>(&mut self.world, &mut put),
+        }
         let mut vq = self
             .world
             .query::<(&AgentId, &Pose, &KindIndex, &SensorReadings, &WheelSpeeds)>();
@@ -233,5 +375,57 @@ impl Simulation {
     /// Replaces the simulation with one built from `config` and `state`.
     pub fn restore(config: SimConfig, state: SimState) -> Self {
         Simulation::new(config, state)
+    }
+}
+
+/// Spawns one entity per agent for the general systems.
+fn spawn_general(world: &mut World, agents: impl Iterator<Item = AgentState>) {
+    let mut vehicles = Vec::new();
+    let mut followers = Vec::new();
+    for (idx, agent) in agents.enumerate() {
+        let id = AgentId(idx as u32);
+        match agent.body {
+            AgentBody::Vehicle(kind) => vehicles.push((
+                id,
+                agent.pose,
+                crate::components::HeadingTrig::of(agent.pose.heading),
+                kind,
+                agent.readings,
+                agent.wheels,
+                Vehicle,
+            )),
+            AgentBody::Gradient(follower) => followers.push((id, agent.pose, follower)),
+        }
+    }
+    world.spawn_batch(vehicles);
+    world.spawn_batch(followers);
+}
+
+/// Spawns the packs of the packed engine in precision `F`; returns its schedule.
+fn spawn_packed<F: Real>(
+    world: &mut World,
+    config: &SimConfig,
+    agents: impl Iterator<Item = AgentState>,
+    per_kind: &[usize],
+) -> Schedule {
+    world.insert_resource(PackedModel::<F>::new(config));
+    let vehicles = agents.enumerate().map(|(id, a)| match a.body {
+        AgentBody::Vehicle(kind) => (id as u32, kind.0, a.pose),
+        AgentBody::Gradient(_) => unreachable!("the packed engine has no gradient followers"),
+    });
+    world.spawn_batch(PackIter::<F, _>::new(vehicles, per_kind));
+    let mut schedule = Schedule::default();
+    schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
+    schedule.add_systems(step_packs::<F>.in_set(crate::SimSystems::Sense));
+    schedule
+}
+
+/// Calls `visit(id, kind, pose)` for every live lane of every pack.
+fn packed_poses<F: Real>(world: &mut World, mut visit: impl FnMut(u32, u16, Pose)) {
+    let mut query = world.query::<&VehiclePack<F>>();
+    for pack in query.iter(world) {
+        for i in 0..usize::from(pack.len) {
+            visit(pack.id[i], pack.kind, pack.pose(i));
+        }
     }
 }

@@ -4,6 +4,7 @@ use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::components::Pose;
+use crate::lanes::Real;
 use crate::parallel::{Parallelism, for_each_agent};
 use crate::resources::WorldBounds;
 
@@ -60,7 +61,7 @@ pub fn apply_boundary(bounds: &WorldBounds, pose: &mut Pose) {
 
 /// Wraps `x` into `[min, max)`.
 #[inline]
-fn wrap_coordinate(x: f64, min: f64, max: f64) -> f64 {
+pub(crate) fn wrap_coordinate<F: Real>(x: F, min: F, max: F) -> F {
     if x >= min && x < max {
         return x;
     }
@@ -72,12 +73,19 @@ fn wrap_coordinate(x: f64, min: f64, max: f64) -> f64 {
 
 /// Mirrors `x` back into `[min, max]`, folding repeatedly for far excursions.
 #[inline]
-fn reflect_coordinate(x: f64, min: f64, max: f64) -> f64 {
+pub(crate) fn reflect_coordinate<F: Real>(x: F, min: F, max: F) -> F {
     let size = max - min;
-    let period = 2.0 * size;
+    let period = size + size;
     let r = (x - min).rem_euclid(period);
     let folded = if r > size { period - r } else { r };
-    (min + folded).clamp(min, max)
+    let y = min + folded;
+    if y < min {
+        min
+    } else if y > max {
+        max
+    } else {
+        y
+    }
 }
 
 /// Applies the boundary rule to every agent.

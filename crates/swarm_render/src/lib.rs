@@ -21,6 +21,7 @@
 //!     kinds: VehicleKinds(vec![params]),
 //!     mutual: MutualSettings::default(),
 //!     noise: NoiseSettings::default(),
+//!     precision: Precision::F64,
 //! };
 //! let body = AgentBody::Vehicle(KindIndex(0));
 //! let start = [Pose { position: DVec2::splat(0.5), heading: 0.0 }];

@@ -3,7 +3,7 @@
 //! Every struct rejects unknown fields. Optional fields may be written without `Some(…)`.
 
 use serde::{Deserialize, Serialize};
-use swarm_core::{Boundary, FieldShape, Modality, MutualMethod, Response};
+use swarm_core::{Boundary, FieldShape, Modality, MutualMethod, Precision, Response};
 
 /// A scenario file as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -33,6 +33,9 @@ pub struct RawScenario {
     /// How frames of this scenario are drawn, unless command-line flags say otherwise.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub render: Option<RawRender>,
+    /// `F64` (the default, seed-exact) or `F32`.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub precision: Option<Precision>,
 }
 
 /// A point in world units.

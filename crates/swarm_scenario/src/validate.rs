@@ -7,8 +7,8 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use swarm_core::{
     AgentBody, AgentState, Connection, Emission, FieldShape, KindIndex, MAX_SENSORS, Motion,
-    MutualSettings, N_MOTORS, NoiseSettings, Pose, Response, SensorSpec, SimConfig, SimState,
-    Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
+    MutualSettings, N_MOTORS, NoiseSettings, Pose, Precision, Response, SensorSpec, SimConfig,
+    SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
 };
 
 use crate::error::ScenarioError;
@@ -454,13 +454,34 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             ..NoiseSettings::default()
         },
     };
-    let config = SimConfig {
+    let precision = raw.precision.unwrap_or_default();
+    let mut config = SimConfig {
         bounds,
         sources: Sources(sources),
         kinds: VehicleKinds(kinds),
         mutual,
         noise,
+        precision: Precision::F64,
     };
+    if precision == Precision::F32 {
+        let followers = entries
+            .iter()
+            .any(|e| matches!(e.body, AgentBody::Gradient(_)));
+        if let Some(why) = swarm_core::packed::unsupported(&config, followers) {
+            return Err(ck.err(
+                "precision",
+                format!("F32 runs on the packed engine, which does not support {why}; use F64"),
+            ));
+        }
+        let corner = [min.x, min.y, max.x, max.y];
+        if corner.iter().any(|c| c.abs() > 1e30) {
+            return Err(ck.err(
+                "precision",
+                "F32 needs world corners within 1e30 of the origin",
+            ));
+        }
+        config.precision = precision;
+    }
     Ok(Scenario {
         raw,
         config,
