@@ -278,3 +278,25 @@ fn packed_parallel_and_serial_give_the_same_bits() {
         assert!(poses[0] == poses[1], "{precision:?}");
     }
 }
+
+/// A snapshot restores the packed engine bit for bit in both precisions: the restored run
+/// recomputes the cached sine and cosine with the same function the kernel used.
+#[test]
+fn packed_snapshot_restores_bit_for_bit() {
+    for precision in [Precision::F64, Precision::F32] {
+        for boundary in [Boundary::SeedJump, Boundary::Reflect] {
+            let (config, state) = vehicle_world(1_000, 4, boundary, precision);
+            let mut straight = Simulation::new(config.clone(), state.clone());
+            straight.run(100);
+            let mut first = Simulation::new(config.clone(), state);
+            first.run(50);
+            let mut resumed = Simulation::restore(config.clone(), first.snapshot());
+            resumed.run(50);
+            assert_eq!(resumed.step(), 100);
+            assert!(
+                resumed.poses() == straight.poses(),
+                "{precision:?} {boundary:?}"
+            );
+        }
+    }
+}
