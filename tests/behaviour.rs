@@ -2,7 +2,6 @@
 
 use glam::DVec2;
 use swarm_core::{Boundary, Pose, Simulation};
-use swarm_scenario::{Limits, parse_scenario, validate};
 
 /// `n` vehicles of `kind` at random poses at distance 0.4 to 0.8 from a light at (0, 0) on an
 /// open plane, with the seed's body and field.
@@ -13,9 +12,7 @@ fn distances(kind: &str, n: usize, steps: u64) -> Vec<(f64, f64, f64)> {
             sources: [(position: (x: 0.0, y: 0.0), field: Gaussian(sigma: 0.1))],
             vehicles: [(kind: "{kind}", count: {n}, region: (min: (x: -0.8, y: -0.8), max: (x: 0.8, y: 0.8)))])"#
     );
-    let path = std::path::Path::new("behaviour.ron");
-    let raw = parse_scenario(path, text.as_bytes()).unwrap();
-    let scenario = validate(path, raw, Limits::default()).unwrap();
+    let scenario = crate::util::scenario_from_text("behaviour.ron", &text);
     assert_eq!(scenario.config.bounds.boundary, Boundary::Open);
     let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
     let dist = |p: &Pose| p.position.distance(DVec2::ZERO);
@@ -70,13 +67,7 @@ fn seed_2b_approaches_the_source_and_2a_retreats() {
     let run = |kind: &str| {
         let text =
             std::fs::read_to_string(crate::util::scenario(&format!("seed_{kind}.ron"))).unwrap();
-        let path = std::path::Path::new("seed.ron");
-        let scenario = validate(
-            path,
-            parse_scenario(path, text.as_bytes()).unwrap(),
-            Limits::default(),
-        )
-        .unwrap();
+        let scenario = crate::util::scenario_from_text("seed.ron", &text);
         let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
         let mut d = vec![sim.poses()[0].position.distance(DVec2::ONE)];
         for _ in 0..scenario.steps() {

@@ -468,3 +468,70 @@ fn bench_writes_its_csv_and_plot() {
         assert!(stderr(&res).contains(bad[1]), "{}", stderr(&res));
     }
 }
+
+/// `swarm bench --scenario` times a scenario file's own model (here the chase, with carried
+/// sources) over the thread counts, and refuses a bad file or a clash with --agents.
+#[test]
+fn bench_times_a_scenario_file() {
+    let dir = TempDir::new("bench-scenario");
+    let csv = dir.join("bench.csv");
+    let chase = crate::util::scenario("chase.ron");
+    swarm_ok([
+        "bench".as_ref(),
+        "--scenario".as_ref(),
+        chase.as_os_str(),
+        "--threads".as_ref(),
+        "1,2".as_ref(),
+        "--steps".as_ref(),
+        "3".as_ref(),
+        "--repeats".as_ref(),
+        "1".as_ref(),
+        "--csv".as_ref(),
+        csv.as_os_str(),
+        "-q".as_ref(),
+    ]);
+    let scenario = crate::util::load_scenario("chase");
+    let text = fs::read_to_string(&csv).unwrap();
+    let rows: Vec<Vec<&str>> = text
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').collect())
+        .collect();
+    assert_eq!(rows.len(), 2, "{text}");
+    for (r, threads) in rows.iter().zip(["1", "2"]) {
+        assert_eq!(r[0], "f64");
+        assert_eq!(r[1], scenario.n_agents.to_string());
+        assert_eq!(r[2], scenario.config.sources.0.len().to_string());
+        assert_eq!(r[3], threads);
+        assert!(r[5].parse::<f64>().unwrap() > 0.0, "{r:?}");
+    }
+    // Overrides apply as in `swarm run`.
+    let out = swarm_ok([
+        "bench".as_ref(),
+        "--scenario".as_ref(),
+        chase.as_os_str(),
+        "--set".as_ref(),
+        "precision=F32".as_ref(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+        "--steps".as_ref(),
+        "2".as_ref(),
+        "--repeats".as_ref(),
+        "1".as_ref(),
+        "-q".as_ref(),
+    ]);
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.lines().nth(1).unwrap().starts_with("f32,"), "{text}");
+    let bad = dir.write("bad.ron", "(steps: 1,");
+    let res = swarm(["bench".as_ref(), "--scenario".as_ref(), bad.as_os_str()]);
+    assert_eq!(res.status.code(), Some(2));
+    assert!(stderr(&res).contains("bad.ron"), "{}", stderr(&res));
+    let res = swarm([
+        "bench".as_ref(),
+        "--scenario".as_ref(),
+        chase.as_os_str(),
+        "--agents".as_ref(),
+        "10".as_ref(),
+    ]);
+    assert_eq!(res.status.code(), Some(2));
+}

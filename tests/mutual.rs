@@ -1,31 +1,27 @@
 //! Swarms that sense themselves: the grid method against the exact sum.
 
-use swarm_core::Simulation;
-use swarm_scenario::{Limits, parse_scenario, validate};
+use swarm_core::{Engine, Pose, Precision, SensorReadings, SimdPath, Simulation};
 
-/// Sensor readings after one tick of `n` light-carrying vehicles on the 2 × 2 torus.
-fn readings(n: u64, method: &str) -> Vec<[f64; 2]> {
+/// `n` light-carrying 2b vehicles at random on the 2 × 2 torus, sensed by `method`, with
+/// sensor gain `gain` (the kind's own when `None`).
+fn carriers(n: u64, method: &str, precision: &str, gain: Option<f64>) -> swarm_scenario::Scenario {
+    let gain = gain.map_or(String::new(), |k| format!("gain: {k:?}, "));
     let text = format!(
         r#"(steps: 1, seed: 42,
             world: (min: (x: 0.0, y: 0.0), max: (x: 2.0, y: 2.0), boundary: Torus),
             sources: [],
-            vehicles: [(kind: "2b", count: {n}, carries: (amplitude: 1.0, field: Gaussian(sigma: 100.0)))],
-            mutual: (method: {method}))"#
+            vehicles: [(kind: "2b", count: {n}, {gain}carries: (amplitude: 1.0, field: Gaussian(sigma: 100.0)))],
+            mutual: (method: {method}), precision: {precision})"#
     );
-    let path = std::path::Path::new("mutual.ron");
-    let scenario = validate(
-        path,
-        parse_scenario(path, text.as_bytes()).unwrap(),
-        Limits::default(),
-    )
-    .unwrap();
-    let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
-    sim.tick();
-    sim.snapshot()
-        .agents
-        .iter()
-        .map(|a| [a.readings.0[0], a.readings.0[1]])
-        .collect()
+    crate::util::scenario_from_text("mutual.ron", &text)
+}
+
+/// The sensor readings of `n` light-carrying vehicles at random on the 2 × 2 torus.
+fn readings(n: u64, method: &str) -> Vec<[f64; 2]> {
+    let s = carriers(n, method, "F64", None);
+    let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+    assert_eq!(sim.engine(), Engine::Packed(Precision::F64));
+    sim.readings().iter().map(|r| [r.0[0], r.0[1]]).collect()
 }
 
 /// The grid against the exact sum at `n` vehicles.
@@ -113,10 +109,10 @@ fn a_vehicle_does_not_sense_its_own_source() {
     assert!(r.iter().flatten().all(|v| *v >= 0.0));
 }
 
-/// The same comparison at 100,000 vehicles, where the exact sum takes about a minute:
+/// The same comparison at 100,000 vehicles, where the exact sum takes about four minutes:
 /// `cargo test --release --test tests mutual::report -- --ignored --nocapture`.
 #[test]
-#[ignore = "the exact sum at 100,000 vehicles takes about a minute"]
+#[ignore = "the exact sum at 100,000 vehicles takes about four minutes"]
 fn report_the_grid_error_at_a_hundred_thousand_vehicles() {
     let Comparison {
         largest,
@@ -125,4 +121,90 @@ fn report_the_grid_error_at_a_hundred_thousand_vehicles() {
         ..
     } = compare(100_000);
     assert!(worst <= 1e-3 * largest && wrong == 0);
+}
+
+/// The largest reading of `reference`, and the largest difference of `other` from it, over
+/// both sensors of every vehicle.
+fn largest_and_worst(reference: &[SensorReadings], other: &[SensorReadings]) -> (f64, f64) {
+    let largest = reference.iter().flat_map(|r| r.0).fold(0.0, f64::max);
+    let worst = reference
+        .iter()
+        .zip(other)
+        .flat_map(|(a, b)| (0..2).map(move |k| (a.0[k] - b.0[k]).abs()))
+        .fold(0.0, f64::max);
+    (largest, worst)
+}
+
+/// The packed engine senses carried sources as the general systems do: the same readings
+/// to rounding, by the grid (which both build from the same splat) and by the exact sum.
+#[test]
+fn packed_and_general_engines_read_the_same_mutual_field() {
+    for (n, method) in [(6_000, "Grid"), (1_500, "Exact"), (3_000, "Auto")] {
+        let s = carriers(n, method, "F64", None);
+        let mut packed = Simulation::new(s.config.clone(), s.initial_state());
+        let mut general = Simulation::new_general(s.config.clone(), s.initial_state());
+        assert_eq!(packed.engine(), Engine::Packed(Precision::F64));
+        let (largest, worst) = largest_and_worst(&general.readings(), &packed.readings());
+        eprintln!("{n} {method}: packed against general {worst:e} of {largest}");
+        assert!(largest > 10.0, "{largest}");
+        assert!(worst <= 1e-12 * largest, "{n} {method}: {worst:e}");
+    }
+}
+
+/// f32 state with carried sources: readings within the grid's own bound of the exact f64
+/// sum, from the f32-rounded positions.
+#[test]
+fn f32_carriers_stay_within_the_grid_bound() {
+    let exact = {
+        let s = carriers(10_000, "Exact", "F32", None);
+        let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+        assert_eq!(sim.engine(), Engine::Packed(Precision::F32));
+        // The exact f64 sum at the f32 state's positions.
+        let config = swarm_core::SimConfig {
+            precision: Precision::F64,
+            ..s.config.clone()
+        };
+        let mut f64_sim = Simulation::new(config, sim.snapshot());
+        f64_sim.readings()
+    };
+    let s = carriers(10_000, "Grid", "F32", None);
+    let grid = Simulation::new(s.config.clone(), s.initial_state()).readings();
+    let (largest, worst) = largest_and_worst(&exact, &grid);
+    eprintln!("f32 grid against f64 exact: {worst:e} of {largest}");
+    assert!(worst <= 1e-3 * largest, "{worst:e} of {largest}");
+}
+
+/// Carried sources on the packed engine: every SIMD path, the serial and the parallel loops
+/// (8 splat chunks, 20,000 carriers) and a run restored from a snapshot give the same bits.
+#[test]
+fn mutual_sensing_is_the_same_on_every_path_split_and_resume() {
+    let bits = |poses: Vec<Pose>| -> Vec<[u64; 3]> {
+        poses
+            .iter()
+            .map(|p| [p.position.x, p.position.y, p.heading].map(f64::to_bits))
+            .collect()
+    };
+    for precision in ["F64", "F32"] {
+        let s = carriers(20_000, "Grid", precision, Some(0.01));
+        let mut reference = Simulation::new(s.config.clone(), s.initial_state());
+        reference.run(30);
+        let want = bits(reference.poses());
+        assert!(want != bits(s.initial_state().agents.iter().map(|a| a.pose).collect()));
+        for path in SimdPath::supported() {
+            for parallel in [false, true] {
+                let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+                sim.set_simd_path(path).unwrap();
+                sim.set_parallel(parallel);
+                sim.run(12);
+                let mut sim = Simulation::restore(s.config.clone(), sim.snapshot());
+                sim.set_simd_path(path).unwrap();
+                sim.set_parallel(!parallel);
+                sim.run(18);
+                assert!(
+                    bits(sim.poses()) == want,
+                    "{precision} {path:?} parallel {parallel}"
+                );
+            }
+        }
+    }
 }

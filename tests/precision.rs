@@ -4,9 +4,7 @@
 use swarm_bench::vehicle_world;
 use swarm_core::{Boundary, Engine, Pose, Precision, SimdPath, Simulation};
 
-use swarm_scenario::{Limits, parse_scenario, validate};
-
-use crate::util::{TempDir, scenario, stderr, swarm, swarm_ok};
+use crate::util::{TempDir, load_scenario, scenario, stderr, swarm, swarm_ok};
 
 /// The largest coordinate or heading difference between two pose lists; on a torus of side
 /// `period` coordinates are compared across the seam.
@@ -23,12 +21,6 @@ fn deviation(a: &[Pose], b: &[Pose], period: Option<f64>) -> f64 {
                 .max((p.heading - q.heading).abs())
         })
         .fold(0.0, f64::max)
-}
-
-fn load(name: &str) -> swarm_scenario::Scenario {
-    let path = scenario(&format!("{name}.ron"));
-    let raw = parse_scenario(&path, &std::fs::read(&path).unwrap()).unwrap();
-    validate(&path, raw, Limits::default()).unwrap()
 }
 
 /// The torus period of a square world, for [`deviation`].
@@ -82,7 +74,7 @@ fn f32_tracks_f64_within_the_documented_bounds() {
     // The seed's single vehicles over their 100 steps, in which a difference grows about
     // 1e5-fold (packed f64 and the general systems start 1e-16 apart and end 1e-11 apart).
     for name in ["seed_2a", "seed_2b"] {
-        let s = load(name);
+        let s = load_scenario(name);
         let mut c32 = s.config.clone();
         c32.precision = Precision::F32;
         let mut wide = Simulation::new(s.config.clone(), s.initial_state());
@@ -115,7 +107,7 @@ fn packed_engine_agrees_with_the_general_systems() {
     names.sort();
     let mut checked = 0;
     for name in &names {
-        let s = load(name);
+        let s = load_scenario(name);
         if s.n_agents > 20_000 {
             continue;
         }
@@ -140,7 +132,7 @@ fn packed_engine_agrees_with_the_general_systems() {
         "only {checked} scenarios run on the packed engine"
     );
     for name in ["seed_2a", "seed_2b"] {
-        let s = load(name);
+        let s = load_scenario(name);
         let mut packed = Simulation::new(s.config.clone(), s.initial_state());
         let mut general = Simulation::new_general(s.config.clone(), s.initial_state());
         packed.run(100);
@@ -239,7 +231,6 @@ fn a_scenario_selects_f32_and_f32_refuses_what_it_cannot_run() {
     }
     for (name, extra, why) in [
         ("zoo", "seed=1", "gradient followers"),
-        ("chase", "seed=1", "carry"),
         ("moving_light", "seed=1", "moving"),
         ("kind_2a", "noise=(sensor: 0.01, motor: 0.0)", "noise"),
     ] {

@@ -1,4 +1,4 @@
-//! Helpers: temporary directories and running the `swarm` binary.
+//! Helpers: loading scenarios, temporary directories and running the `swarm` binary.
 
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
@@ -11,6 +11,22 @@ pub fn root() -> PathBuf {
 /// A scenario file of the repository.
 pub fn scenario(name: &str) -> PathBuf {
     root().join("scenarios").join(name)
+}
+
+/// Parses and validates scenario `text` as if read from a file `name`, panicking on error.
+pub fn scenario_from_text(name: &str, text: &str) -> swarm_scenario::Scenario {
+    let path = Path::new(name);
+    let raw = swarm_scenario::parse_scenario(path, text.as_bytes()).unwrap();
+    swarm_scenario::validate(path, raw, swarm_scenario::Limits::default()).unwrap()
+}
+
+/// Parses and validates `scenarios/<name>.ron`, panicking on error.
+pub fn load_scenario(name: &str) -> swarm_scenario::Scenario {
+    let path = scenario(&format!("{name}.ron"));
+    scenario_from_text(
+        path.to_str().unwrap(),
+        &std::fs::read_to_string(&path).unwrap(),
+    )
 }
 
 /// A fresh temporary directory, removed when dropped.

@@ -1,5 +1,5 @@
-//! `swarm bench`: the vehicle model over agent counts, source counts and thread counts, and
-//! frames per second of a scenario. Each thread count runs in its own child process, since
+//! `swarm bench`: the vehicle model over agent counts, source counts and thread counts (or a
+//! scenario file's model over thread counts), and frames per second of a scenario. Each thread count runs in its own child process, since
 //! bevy's compute pool is sized once per process.
 
 use std::path::{Path, PathBuf};
@@ -37,6 +37,15 @@ pub struct BenchArgs {
     /// Plot throughput against agent count, log-log.
     #[arg(long, value_name = "FILE.png")]
     pub plot: Option<PathBuf>,
+    /// Instead of random vehicles, time the model of this scenario file: its vehicles,
+    /// sources, carried sources and precision, at its own count (the mutual-sensing case is
+    /// `scenarios/mutual_100k.ron`). Nothing is written but the table.
+    #[arg(long, value_name = "SCENARIO",
+          conflicts_with_all = ["agents", "sources", "precision", "render"])]
+    pub scenario: Option<PathBuf>,
+    /// Override a field of the --scenario file, as `swarm run --set` does (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE", requires = "scenario")]
+    pub set: Vec<String>,
     /// Instead, measure frames per second of this scenario, simulated, drawn, encoded and
     /// written.
     #[arg(long, value_name = "SCENARIO")]

@@ -1,12 +1,12 @@
 //! `swarm bench` of the vehicle model: random 2a and 2b vehicles on the seed's light or
 //! among K lights, timed after a warm-up, one child process per thread count.
 
-use std::path::Path;
+use std::path::{Path, PathBuf};
 use std::process::{Command, ExitCode, Stdio};
 use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
-use swarm_core::{Boundary, Precision, SimdPath};
+use swarm_core::{Boundary, Precision, SimdPath, Simulation};
 
 use crate::bench::{BenchArgs, median};
 use crate::cli::Verbosity;
@@ -71,12 +71,26 @@ fn status_bytes(field: &str) -> Option<u64> {
     Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
 }
 
+/// What a bench worker builds.
+#[derive(Clone, Debug)]
+pub enum Model {
+    /// `agents` random 2a and 2b vehicles among `sources` lights.
+    Random {
+        /// The state's precision.
+        precision: Precision,
+        /// Vehicles.
+        agents: u64,
+        /// Lights.
+        sources: u32,
+    },
+    /// The model of a scenario file with `--set` overrides, at its own count.
+    Scenario(PathBuf, Vec<String>),
+}
+
 /// `swarm bench-worker`: runs one configuration on this process's thread count and prints
 /// its CSV row. One process per configuration keeps the peak-memory reading its own.
 pub fn worker(
-    precision: Precision,
-    agents: u64,
-    sources: u32,
+    model: &Model,
     steps: u64,
     repeats: u32,
     threads: usize,
@@ -84,7 +98,24 @@ pub fn worker(
 ) -> Result<ExitCode> {
     let threads = swarm_core::init_compute_pool(threads);
     let before = status_bytes("VmRSS:").unwrap_or(0);
-    let mut sim = swarm_bench::vehicle_sim(agents, sources, Boundary::SeedJump, precision);
+    let (mut sim, precision, agents, sources) = match model {
+        &Model::Random {
+            precision,
+            agents,
+            sources,
+        } => {
+            let sim = swarm_bench::vehicle_sim(agents, sources, Boundary::SeedJump, precision);
+            (sim, precision, agents, sources)
+        }
+        Model::Scenario(path, set) => {
+            let overrides = crate::run::parse_overrides(set)?;
+            let (_, s) =
+                crate::run::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+            let sources = s.config.sources.0.len() as u32;
+            let sim = Simulation::new(s.config.clone(), s.initial_state());
+            (sim, s.config.precision, s.n_agents, sources)
+        }
+    };
     if let Some(path) = simd {
         sim.set_simd_path(path).map_err(anyhow::Error::msg)?;
     }
@@ -134,57 +165,89 @@ pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
         None => vec![std::thread::available_parallelism().map_or(1, |n| n.get()) as u16],
     };
     let exe = std::env::current_exe().context("cannot find the swarm executable")?;
+    let models: Vec<Model> = match &args.scenario {
+        Some(path) => {
+            // Refused here, with the loader's message and exit code 2, before any worker.
+            let overrides = crate::run::parse_overrides(&args.set)?;
+            crate::run::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+            vec![Model::Scenario(path.clone(), args.set.clone())]
+        }
+        None => precisions
+            .iter()
+            .flat_map(|&precision| {
+                args.sources.iter().flat_map(move |&sources| {
+                    args.agents.iter().map(move |&agents| Model::Random {
+                        precision,
+                        agents,
+                        sources,
+                    })
+                })
+            })
+            .collect(),
+    };
     let mut rows = Vec::new();
-    for &precision in &precisions {
-        for &k in &args.sources {
-            for &n in &args.agents {
-                for &t in &threads {
-                    let mut cmd = Command::new(&exe);
-                    cmd.arg("bench-worker")
-                        .args(["--precision", precision.name()])
-                        .args(["--agents", &n.to_string(), "--sources", &k.to_string()])
-                        .args(["--steps", &steps.to_string()])
-                        .args(["--repeats", &args.repeats.to_string()])
-                        .args(["--threads", &t.to_string()]);
-                    if let Some(path) = simd {
-                        cmd.args(["--simd", path.name()]);
-                    }
-                    let out = cmd
-                        .stderr(Stdio::piped())
-                        .output()
-                        .context("cannot start a bench worker")?;
-                    let stderr = String::from_utf8_lossy(&out.stderr);
-                    if !out.status.success() {
-                        bail!(
-                            "the bench worker for {} {n} agents {k} sources {t} threads failed ({}): {}",
-                            precision.name(),
-                            out.status,
-                            stderr.trim()
-                        );
-                    }
-                    let path_note = stderr
-                        .lines()
-                        .find_map(|l| l.strip_prefix("# "))
-                        .unwrap_or("")
-                        .to_string();
-                    for line in String::from_utf8_lossy(&out.stdout).lines() {
-                        let row = Row::parse(line)
-                            .with_context(|| format!("the bench worker printed {line:?}"))?;
-                        if verbosity != Verbosity::Quiet {
-                            eprintln!(
-                                "{} {:>9} agents {:>4} sources {:>2} threads: {:>11.3} µs/step {:>10.3e} agent-steps/s {:>6.1} B/agent ({path_note})",
-                                row.precision,
-                                row.agents,
-                                row.sources,
-                                row.threads,
-                                row.seconds_per_step * 1e6,
-                                row.agent_steps_per_s(),
-                                row.bytes_per_agent
-                            );
-                        }
-                        rows.push(row);
-                    }
+    for model in &models {
+        for &t in &threads {
+            let mut cmd = Command::new(&exe);
+            cmd.arg("bench-worker");
+            let what = match model {
+                Model::Random {
+                    precision,
+                    agents,
+                    sources,
+                } => {
+                    cmd.args(["--precision", precision.name()])
+                        .args(["--agents", &agents.to_string()])
+                        .args(["--sources", &sources.to_string()]);
+                    format!("{} {agents} agents {sources} sources", precision.name())
                 }
+                Model::Scenario(path, set) => {
+                    cmd.arg("--scenario").arg(path);
+                    for o in set {
+                        cmd.arg("--set").arg(o);
+                    }
+                    path.display().to_string()
+                }
+            };
+            cmd.args(["--steps", &steps.to_string()])
+                .args(["--repeats", &args.repeats.to_string()])
+                .args(["--threads", &t.to_string()]);
+            if let Some(path) = simd {
+                cmd.args(["--simd", path.name()]);
+            }
+            let out = cmd
+                .stderr(Stdio::piped())
+                .output()
+                .context("cannot start a bench worker")?;
+            let stderr = String::from_utf8_lossy(&out.stderr);
+            if !out.status.success() {
+                bail!(
+                    "the bench worker for {what} on {t} threads failed ({}): {}",
+                    out.status,
+                    stderr.trim()
+                );
+            }
+            let path_note = stderr
+                .lines()
+                .find_map(|l| l.strip_prefix("# "))
+                .unwrap_or("")
+                .to_string();
+            for line in String::from_utf8_lossy(&out.stdout).lines() {
+                let row = Row::parse(line)
+                    .with_context(|| format!("the bench worker printed {line:?}"))?;
+                if verbosity != Verbosity::Quiet {
+                    eprintln!(
+                        "{} {:>9} agents {:>4} sources {:>2} threads: {:>11.3} µs/step {:>10.3e} agent-steps/s {:>6.1} B/agent ({path_note})",
+                        row.precision,
+                        row.agents,
+                        row.sources,
+                        row.threads,
+                        row.seconds_per_step * 1e6,
+                        row.agent_steps_per_s(),
+                        row.bytes_per_agent
+                    );
+                }
+                rows.push(row);
             }
         }
     }

@@ -68,12 +68,18 @@ pub enum Command {
     /// Run benchmark configurations on this process's threads (what `swarm bench` runs).
     #[command(hide = true)]
     BenchWorker {
-        #[arg(long)]
+        #[arg(long, default_value = "f64")]
         precision: String,
-        #[arg(long, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
         agents: u64,
-        #[arg(long, value_parser = clap::value_parser!(u32).range(1..=65536))]
+        #[arg(long, default_value_t = 1, value_parser = clap::value_parser!(u32).range(1..=65536))]
         sources: u32,
+        /// A scenario file to time instead of random vehicles.
+        #[arg(long)]
+        scenario: Option<std::path::PathBuf>,
+        /// Overrides of the scenario file.
+        #[arg(long = "set")]
+        set: Vec<String>,
         #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
         steps: u64,
         #[arg(long, value_parser = clap::value_parser!(u32).range(1..))]
@@ -324,6 +330,8 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             precision,
             agents,
             sources,
+            scenario,
+            set,
             steps,
             repeats,
             threads,
@@ -337,15 +345,15 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
                 .as_deref()
                 .map(crate::bench_model::parse_simd)
                 .transpose()?;
-            crate::bench_model::worker(
-                precision,
-                agents,
-                sources,
-                steps,
-                repeats,
-                usize::from(threads),
-                simd,
-            )
+            let model = match scenario {
+                Some(path) => crate::bench_model::Model::Scenario(path, set),
+                None => crate::bench_model::Model::Random {
+                    precision,
+                    agents,
+                    sources,
+                },
+            };
+            crate::bench_model::worker(&model, steps, repeats, usize::from(threads), simd)
         }
         Command::Bench(args) => crate::bench::bench(&args, verbosity),
         Command::Completions { shell } => {

@@ -1,7 +1,7 @@
 #![allow(missing_docs)] // criterion_group! and criterion_main! generate undocumented functions.
 
-//! Each system of a tick on its own, over 1,000 and 100,000 vehicles:
-//! `cargo bench -p swarm_bench`.
+//! Each system of a tick on its own, over 1,000 and 100,000 vehicles, a whole tick, and a
+//! tick of the mutual-sensing case (`scenarios/mutual_100k.ron`): `cargo bench -p swarm_bench`.
 
 use bevy_ecs::schedule::{IntoScheduleConfigs, Schedule, ScheduleLabel, SingleThreadedExecutor};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
@@ -74,7 +74,7 @@ fn systems(c: &mut Criterion) {
     bench_system(c, "general/integrate", swarm_core::integrate_kinematics);
     bench_system(c, "general/boundary", swarm_core::wrap_positions);
     bench_phase(c, "packed/sense", |m, p| {
-        std::hint::black_box(sense_pack(m, p));
+        std::hint::black_box(sense_pack(m, p, None));
     });
     // Drive from fixed readings, so that only the wiring is timed.
     bench_phase(c, "packed/drive", |m, p| {
@@ -86,6 +86,19 @@ fn systems(c: &mut Criterion) {
         integrate_pack(m, p, &wheels);
     });
     bench_phase(c, "packed/boundary", wrap_pack);
+    // The mutual-sensing benchmark case: 100,000 vehicles, each carrying exp(-100 d^2),
+    // sensed through the grid.
+    let mut group = c.benchmark_group("mutual/tick");
+    let path =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/mutual_100k.ron");
+    let (_, scenario) = swarm_scenario::load(&path, &[], swarm_scenario::Limits::default())
+        .expect("scenarios/mutual_100k.ron loads");
+    let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
+    group.throughput(Throughput::Elements(scenario.n_agents));
+    group.bench_function(BenchmarkId::from_parameter(scenario.n_agents), |b| {
+        b.iter(|| sim.tick())
+    });
+    group.finish();
     let mut group = c.benchmark_group("tick");
     for n in [1_000u64, 100_000] {
         let mut sim = seed_world(n);

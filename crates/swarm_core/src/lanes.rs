@@ -372,33 +372,34 @@ impl SimdPath {
 /// `#[inline(always)]` element functions inside `$body` are vectorised at that width.
 macro_rules! dispatch {
     ($path:expr, || $body:expr) => {{
-        // The arms differ only in the feature list, which must be a literal per function.
         match $path {
             #[cfg(target_arch = "x86_64")]
             $crate::lanes::SimdPath::Avx512 => {
-                #[target_feature(enable = "avx512f,avx512dq")]
-                fn run<R>(f: impl FnOnce() -> R) -> R {
-                    f()
-                }
-                debug_assert!($crate::lanes::SimdPath::Avx512.is_supported());
-                // SAFETY: the path is only selected when the CPU reports the features.
-                unsafe { run(|| $body) }
+                $crate::lanes::dispatch_on!(Avx512, "avx512f,avx512dq", $body)
             }
             #[cfg(target_arch = "x86_64")]
-            $crate::lanes::SimdPath::Avx2 => {
-                #[target_feature(enable = "avx2")]
-                fn run<R>(f: impl FnOnce() -> R) -> R {
-                    f()
-                }
-                debug_assert!($crate::lanes::SimdPath::Avx2.is_supported());
-                // SAFETY: as above.
-                unsafe { run(|| $body) }
-            }
+            $crate::lanes::SimdPath::Avx2 => $crate::lanes::dispatch_on!(Avx2, "avx2", $body),
             _ => $body,
         }
     }};
 }
+
+/// One arm of [`dispatch!`]: `$body` compiled with the target features `$features` (a
+/// literal per function, hence a macro), which SIMD path `$path` needs.
+macro_rules! dispatch_on {
+    ($path:ident, $features:literal, $body:expr) => {{
+        #[target_feature(enable = $features)]
+        fn run<R>(f: impl FnOnce() -> R) -> R {
+            f()
+        }
+        debug_assert!($crate::lanes::SimdPath::$path.is_supported());
+        // SAFETY: a path is only selected when the CPU reports its features
+        // (`SimdPath::detect`, `Simulation::set_simd_path` and `with_path` check).
+        unsafe { run(|| $body) }
+    }};
+}
 pub(crate) use dispatch;
+pub(crate) use dispatch_on;
 
 /// Runs `f` compiled for `path`, so that the `#[inline(always)]` lane functions it calls are
 /// vectorised at that width (for benchmarks of single kernels; the engine dispatches itself).

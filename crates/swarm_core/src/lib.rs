@@ -5,8 +5,8 @@
 //! [`SensorReadings`] and [`WheelSpeeds`], and each tick runs the systems of [`SimSystems`]
 //! in order: sense, act, integrate, wrap. The packed engine ([`packed`]) holds vehicles 64 to
 //! an entity and runs the same phases pack by pack with vectorised maths ([`lanes`]), in f64
-//! or f32; it covers every scenario without carried sources, noise, moving sources and
-//! gradient followers. The crate does no IO; [`SimState`] is the whole dynamic state as
+//! or f32; it covers every scenario without noise, moving sources and gradient followers,
+//! including swarms that sense the sources they carry. The crate does no IO; [`SimState`] is the whole dynamic state as
 //! plain data, for checkpoints and tests.
 //!
 //! | module | concept |
@@ -58,6 +58,21 @@ pub use sensing::{
 };
 pub use sim::{AgentBody, AgentState, Engine, SimConfig, SimState, Simulation};
 pub use wrap::{Boundary, apply_boundary, wrap_positions};
+
+/// Helpers for the unit tests.
+#[cfg(test)]
+pub(crate) mod testing {
+    /// Uniform numbers in [0, 1) from a xorshift stream seeded with `seed` (non-zero): fixed
+    /// inputs for tests, without a dependency.
+    pub fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
+}
 
 /// The types most users need.
 pub mod prelude {

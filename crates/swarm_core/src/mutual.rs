@@ -16,9 +16,9 @@
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::components::{AgentId, KindIndex, Pose, Vehicle};
+use crate::components::{AgentId, KindIndex, MAX_SENSORS, Pose, Vehicle};
 use crate::field::{FieldShape, Modality};
-use crate::resources::{MutualMethod, MutualSettings, VehicleKinds, WorldBounds};
+use crate::resources::{MutualMethod, MutualSettings, VehicleKinds, VehicleParams, WorldBounds};
 use crate::wrap::Boundary;
 
 /// Above this many emitters in a group, `Auto` uses the grid (when it can).
@@ -55,7 +55,11 @@ pub struct EmissionGroup {
     pub modality: Modality,
     /// How each emission falls off.
     pub shape: FieldShape,
-    /// The emitters, in id order.
+    /// How many vehicles emit.
+    pub count: usize,
+    /// The emitters, in id order, when the group is summed exactly (the packed engine splats
+    /// grid groups straight from its packs and leaves this empty; the general engine always
+    /// lists them).
     pub emitters: Vec<Emitter>,
     /// The blurred grid, when the group is read from one.
     pub grid: Option<GaussianGrid>,
@@ -99,7 +103,17 @@ impl MutualField {
 
     /// Whether any vehicle carries a source.
     pub fn is_empty(&self) -> bool {
-        self.groups.iter().all(|g| g.emitters.is_empty())
+        self.groups.iter().all(|g| g.count == 0)
+    }
+
+    /// The grid, when the one group of modality `modality` is read from a grid: then
+    /// [`MutualField::sample`] is `0.0 + grid.sample(at)`, which a caller can inline.
+    pub fn only_grid(&self, modality: Modality) -> Option<&GaussianGrid> {
+        let mut groups = self.groups.iter().filter(|g| g.modality == modality);
+        match (groups.next(), groups.next()) {
+            (Some(g), None) => g.grid.as_ref(),
+            _ => None,
+        }
     }
 
     /// What a sensor of modality `modality` at `at`, on vehicle `own`, reads from every
@@ -145,8 +159,8 @@ fn shape_value(shape: FieldShape, d2: f64) -> f64 {
 pub struct GaussianGrid {
     nx: usize,
     ny: usize,
-    /// Node spacing.
-    h: DVec2,
+    /// The inverse of the node spacing.
+    inv_h: DVec2,
     /// The position of node (0, 0).
     origin: DVec2,
     periodic: bool,
@@ -154,6 +168,8 @@ pub struct GaussianGrid {
     kernel_y: Vec<f64>,
     values: Vec<f64>,
     scratch: Vec<f64>,
+    /// One grid per splat chunk, kept between ticks.
+    partial: Vec<f64>,
 }
 
 impl GaussianGrid {
@@ -190,13 +206,14 @@ impl GaussianGrid {
         GaussianGrid {
             nx,
             ny,
-            h: DVec2::new(hx, hy),
+            inv_h: DVec2::ONE / DVec2::new(hx, hy),
             origin: bounds.min - DVec2::new(padx as f64 * hx, pady as f64 * hy),
             periodic,
             kernel_x: kernel(hx, nx),
             kernel_y: kernel(hy, ny),
             values: vec![0.0; nx * ny],
             scratch: vec![0.0; nx * ny],
+            partial: Vec::new(),
         }
     }
 
@@ -210,57 +227,70 @@ impl GaussianGrid {
         Geometry {
             nx: self.nx,
             ny: self.ny,
-            h: self.h,
+            inv_h: self.inv_h,
             origin: self.origin,
             periodic: self.periodic,
         }
     }
 
-    #[inline]
+    #[inline(always)]
     fn stencil(&self, p: DVec2) -> Option<[(usize, f64); 4]> {
         self.geometry().stencil(p)
     }
 
     /// Splats `emitters` in order and blurs, rows and then columns in parallel.
     pub fn build(&mut self, emitters: &[Emitter], parallel: bool) {
-        // Large groups are splatted in a fixed number of id-ordered chunks, each into its own
-        // grid, summed in chunk order: the sums do not depend on how many threads ran them.
-        let chunks = if emitters.len() > SPLAT_CHUNK_THRESHOLD {
-            SPLAT_CHUNKS
-        } else {
-            1
-        };
-        let per_chunk = emitters.len().div_ceil(chunks).max(1);
+        // Large groups are splatted in a fixed number of id-ordered chunks.
+        let per_chunk = emitters.len().div_ceil(splat_chunks(emitters.len())).max(1);
+        let parts: Vec<&[Emitter]> = emitters.chunks(per_chunk).collect();
+        self.build_from(parts.len(), parallel, |c, splat| {
+            for e in parts[c] {
+                splat.add(e.position, e.amplitude);
+            }
+        });
+    }
+
+    /// Splats `chunks` chunks, `fill(c, splat)` adding the emitters of chunk `c` in a fixed
+    /// order, each into its own grid; sums the grids in chunk order; and blurs, rows and then
+    /// columns. Chunks run in parallel when `parallel`, and the result does not depend on how
+    /// many threads ran them.
+    pub fn build_from(
+        &mut self,
+        chunks: usize,
+        parallel: bool,
+        fill: impl Fn(usize, &mut Splat) + Sync,
+    ) {
         let geometry = self.geometry();
-        let splat = |part: &[Emitter], grid: &mut [f64]| {
-            grid.iter_mut().for_each(|v| *v = 0.0);
-            for e in part {
-                if let Some(stencil) = geometry.stencil(e.position) {
-                    for (k, w) in stencil {
-                        grid[k] += w * e.amplitude;
+        let n = self.values.len();
+        if chunks <= 1 {
+            self.values.iter_mut().for_each(|v| *v = 0.0);
+            if chunks == 1 {
+                fill(
+                    0,
+                    &mut Splat {
+                        geometry,
+                        grid: &mut self.values,
+                    },
+                );
+            }
+        } else {
+            self.partial.resize(n * chunks, 0.0);
+            let fill = &fill;
+            for_rows(&mut self.partial[..n * chunks], n, parallel, |c, grid| {
+                grid.iter_mut().for_each(|v| *v = 0.0);
+                fill(c, &mut Splat { geometry, grid });
+            });
+            // Row by row, each row summing the chunks in chunk order.
+            let (partial, nx) = (&self.partial, self.nx);
+            for_rows(&mut self.values, nx, parallel, |j, row| {
+                row.iter_mut().for_each(|v| *v = 0.0);
+                for c in 0..chunks {
+                    let part = &partial[c * n + j * nx..c * n + (j + 1) * nx];
+                    for (v, p) in row.iter_mut().zip(part) {
+                        *v += p;
                     }
                 }
-            }
-        };
-        if chunks == 1 {
-            let mut values = std::mem::take(&mut self.values);
-            splat(emitters, &mut values);
-            self.values = values;
-        } else {
-            let n = self.values.len();
-            let mut partial = vec![0.0; n * chunks];
-            let parts: Vec<&[Emitter]> = emitters.chunks(per_chunk).collect();
-            let splat = &splat;
-            for_rows(&mut partial[..n * parts.len()], n, parallel, |c, grid| {
-                splat(parts[c], grid)
             });
-            let values = &mut self.values;
-            values.iter_mut().for_each(|v| *v = 0.0);
-            for grid in partial.chunks(n).take(parts.len()) {
-                for (v, p) in values.iter_mut().zip(grid) {
-                    *v += p;
-                }
-            }
         }
         let (nx, ny, periodic) = (self.nx, self.ny, self.periodic);
         // Rows: values -> scratch, each row through a padded copy so the taps are a plain
@@ -316,8 +346,41 @@ impl GaussianGrid {
     #[inline]
     pub fn sample(&self, p: DVec2) -> f64 {
         match self.stencil(p) {
-            Some(stencil) => stencil.iter().map(|&(k, w)| w * self.values[k]).sum(),
+            Some([(k0, w0), (k1, w1), (k2, w2), (k3, w3)]) => {
+                let v = &self.values;
+                w0 * v[k0] + w1 * v[k1] + w2 * v[k2] + w3 * v[k3]
+            }
             None => 0.0,
+        }
+    }
+
+    /// [`GaussianGrid::sample`] at the first `live` of `L` points, into `out`, with the same
+    /// bits. The stencils are computed across the lanes in plain float arithmetic (a floor
+    /// from the round-to-nearest of adding and taking off 1.5·2⁵²), so they vectorise; only
+    /// the four loads of each point are scalar. Points whose stencil would leave the grid or
+    /// wrap take the scalar path.
+    #[inline(always)]
+    pub fn sample_lanes<const L: usize>(
+        &self,
+        x: &[f64; L],
+        y: &[f64; L],
+        live: usize,
+        out: &mut [f64; L],
+    ) {
+        let g = self.geometry();
+        let lanes = g.stencil_lanes(x, y);
+        let (v, row) = (&self.values, g.nx);
+        for i in 0..live {
+            out[i] = if lanes.inside[i] == 1 {
+                let k = lanes.base[i] as usize;
+                let (tx, ty) = (lanes.tx[i], lanes.ty[i]);
+                (1.0 - tx) * (1.0 - ty) * v[k]
+                    + tx * (1.0 - ty) * v[k + 1]
+                    + (1.0 - tx) * ty * v[k + row]
+                    + tx * ty * v[k + row + 1]
+            } else {
+                self.sample(DVec2::new(x[i], y[i]))
+            }
         }
     }
 }
@@ -327,24 +390,68 @@ impl GaussianGrid {
 struct Geometry {
     nx: usize,
     ny: usize,
-    h: DVec2,
+    /// `1 / h`: positions are scaled by a product, not a quotient.
+    inv_h: DVec2,
     origin: DVec2,
     periodic: bool,
 }
 
+/// The bilinear stencils of `L` points at once ([`Geometry::stencil_lanes`]).
+struct LaneStencils<const L: usize> {
+    /// The index of each point's lower-left node, as an exact float.
+    base: [f64; L],
+    /// The fractional offsets within the cell.
+    tx: [f64; L],
+    ty: [f64; L],
+    /// 1 where the stencil is within the grid without wrapping.
+    inside: [u8; L],
+}
+
 impl Geometry {
+    /// The stencils of `L` points in plain float arithmetic, so that they vectorise: the
+    /// floor comes from the round-to-nearest of adding and taking off 1.5·2⁵². Where
+    /// `inside` is 1, the stencil is [`Geometry::stencil`]'s, bit for bit, with nodes
+    /// `base`, `base + 1`, `base + nx` and `base + nx + 1`; elsewhere (off the grid, wrapping,
+    /// NaN) the caller takes the scalar path.
+    #[inline(always)]
+    fn stencil_lanes<const L: usize>(&self, x: &[f64; L], y: &[f64; L]) -> LaneStencils<L> {
+        // Adding and subtracting 1.5·2⁵² rounds any |u| < 2⁵¹ to the nearest integer.
+        const ROUND: f64 = 6_755_399_441_055_744.0;
+        let (nx, ny) = (self.nx as f64, self.ny as f64);
+        let mut s = LaneStencils {
+            base: [0.0; L],
+            tx: [0.0; L],
+            ty: [0.0; L],
+            inside: [0; L],
+        };
+        for i in 0..L {
+            let ux = (x[i] - self.origin.x) * self.inv_h.x;
+            let uy = (y[i] - self.origin.y) * self.inv_h.y;
+            let (rx, ry) = ((ux + ROUND) - ROUND, (uy + ROUND) - ROUND);
+            let fx = if rx > ux { rx - 1.0 } else { rx };
+            let fy = if ry > uy { ry - 1.0 } else { ry };
+            s.tx[i] = ux - fx;
+            s.ty[i] = uy - fy;
+            // False for NaN, for points off the grid and for those that would wrap; a point
+            // that passes is within the grid, where the rounding above is exact.
+            let ok = fx >= 0.0 && fx + 1.0 < nx && fy >= 0.0 && fy + 1.0 < ny;
+            s.inside[i] = u8::from(ok);
+            s.base[i] = if ok { fy * nx + fx } else { 0.0 };
+        }
+        s
+    }
+
     /// The node index and weight pairs of a bilinear stencil at `p`, or `None` off the grid.
-    #[inline]
+    #[inline(always)]
     fn stencil(&self, p: DVec2) -> Option<[(usize, f64); 4]> {
-        let u = (p - self.origin) / self.h;
-        if !u.is_finite() {
+        let u = (p - self.origin) * self.inv_h;
+        // Also false for NaN and infinities. Far beyond the grid the cast below would
+        // saturate; such points are off any grid this small.
+        if !(u.x.abs() <= 1e15 && u.y.abs() <= 1e15) {
             return None;
         }
         // `floor` without the libm call that baseline x86-64 makes of it; the same value for
         // every finite input in range.
-        if u.x.abs() > 1e15 || u.y.abs() > 1e15 {
-            return None;
-        }
         let floor = |v: f64| {
             let t = v as i64 as f64;
             if t > v { t - 1.0 } else { t }
@@ -352,25 +459,33 @@ impl Geometry {
         let (fx, fy) = (floor(u.x), floor(u.y));
         let (tx, ty) = (u.x - fx, u.y - fy);
         let (nx, ny) = (self.nx as i64, self.ny as i64);
-        let (mut i0, mut j0) = (fx as i64, fy as i64);
-        let (mut i1, mut j1) = (i0 + 1, j0 + 1);
-        if self.periodic {
-            // Positions are wrapped into the world, so an index is at most one period out;
-            // `wrap` avoids an integer division in this hot path.
+        let (i0, j0) = (fx as i64, fy as i64);
+        let (i0, i1, j0, j1) = if i0 >= 0 && i0 + 1 < nx && j0 >= 0 && j0 + 1 < ny {
+            // Inside: the common case, without wrapping.
+            (i0, i0 + 1, j0, j0 + 1)
+        } else if self.periodic {
+            // Positions are wrapped into the world, so an index is at most one period out
+            // but for points far off; those take the division.
             let wrap = |i: i64, n: i64| {
                 if (0..n).contains(&i) {
                     i
+                } else if (-n..0).contains(&i) {
+                    i + n
+                } else if (n..2 * n).contains(&i) {
+                    i - n
                 } else {
                     i.rem_euclid(n)
                 }
             };
-            i0 = wrap(i0, nx);
-            i1 = wrap(i1, nx);
-            j0 = wrap(j0, ny);
-            j1 = wrap(j1, ny);
-        } else if i0 < 0 || j0 < 0 || i1 >= nx || j1 >= ny {
+            (
+                wrap(i0, nx),
+                wrap(i0 + 1, nx),
+                wrap(j0, ny),
+                wrap(j0 + 1, ny),
+            )
+        } else {
             return None;
-        }
+        };
         let at = |i: i64, j: i64| (j * nx + i) as usize;
         Some([
             (at(i0, j0), (1.0 - tx) * (1.0 - ty)),
@@ -378,6 +493,62 @@ impl Geometry {
             (at(i0, j1), (1.0 - tx) * ty),
             (at(i1, j1), tx * ty),
         ])
+    }
+}
+
+/// Adds emitters to the grid of one splat chunk ([`GaussianGrid::build_from`]).
+pub struct Splat<'a> {
+    geometry: Geometry,
+    grid: &'a mut [f64],
+}
+
+impl Splat<'_> {
+    /// Spreads an emission of `amplitude` at `position` over the four nearest nodes.
+    #[inline(always)]
+    pub fn add(&mut self, position: DVec2, amplitude: f64) {
+        if let Some(stencil) = self.geometry.stencil(position) {
+            for (k, w) in stencil {
+                self.grid[k] += w * amplitude;
+            }
+        }
+    }
+}
+
+impl Splat<'_> {
+    /// [`Splat::add`] for the first `live` of `L` points, in order, all of emission
+    /// `amplitude`, with the same bits; the stencils are computed across the lanes.
+    #[inline(always)]
+    pub fn add_lanes<const L: usize>(
+        &mut self,
+        x: &[f64; L],
+        y: &[f64; L],
+        live: usize,
+        amplitude: f64,
+    ) {
+        let lanes = self.geometry.stencil_lanes(x, y);
+        let row = self.geometry.nx;
+        for i in 0..live {
+            if lanes.inside[i] == 1 {
+                let k = lanes.base[i] as usize;
+                let (tx, ty) = (lanes.tx[i], lanes.ty[i]);
+                self.grid[k] += (1.0 - tx) * (1.0 - ty) * amplitude;
+                self.grid[k + 1] += tx * (1.0 - ty) * amplitude;
+                self.grid[k + row] += (1.0 - tx) * ty * amplitude;
+                self.grid[k + row + 1] += tx * ty * amplitude;
+            } else {
+                self.add(DVec2::new(x[i], y[i]), amplitude);
+            }
+        }
+    }
+}
+
+/// The number of chunks `count` emitters are splatted in: a constant, so that the sums do
+/// not depend on the thread count.
+pub fn splat_chunks(count: usize) -> usize {
+    if count > SPLAT_CHUNK_THRESHOLD {
+        SPLAT_CHUNKS
+    } else {
+        1
     }
 }
 
@@ -397,13 +568,25 @@ fn convolve(line: &[f64], kernel: &[f64], periodic: bool, out: &mut [f64]) {
             0.0
         };
     }
-    for (i, slot) in out.iter_mut().enumerate() {
-        let centre = i + taps;
-        let mut acc = kernel[0] * padded[centre];
-        for (j, w) in kernel.iter().enumerate().skip(1) {
-            acc += w * (padded[centre - j] + padded[centre + j]);
+    // Tap by tap over the whole line, so the loop vectorises across outputs; each output
+    // still sums its taps in the order k[0], k[1], …, so the bits are those of a per-output
+    // loop.
+    for (slot, v) in out.iter_mut().zip(&padded[taps..taps + n]) {
+        *slot = kernel[0] * v;
+    }
+    for (j, w) in kernel.iter().enumerate().skip(1) {
+        let left = &padded[taps - j..taps - j + n];
+        let right = &padded[taps + j..taps + j + n];
+        for ((slot, a), b) in out.iter_mut().zip(left).zip(right) {
+            *slot += w * (a + b);
         }
-        *slot = acc;
+    }
+}
+
+/// Puts emitters in id order; a no-op for emitters already in order.
+pub fn sort_by_id(emitters: &mut [Emitter]) {
+    if !emitters.windows(2).all(|w| w[0].id < w[1].id) {
+        emitters.sort_by_key(|e| e.id);
     }
 }
 
@@ -430,7 +613,7 @@ fn for_rows(out: &mut [f64], len: usize, parallel: bool, f: impl Fn(usize, &mut 
     });
 }
 
-/// Gathers emitters and rebuilds each group's grid.
+/// Gathers emitters and rebuilds each group's grid, on the general engine.
 pub fn rebuild_mutual_field(
     kinds: Res<VehicleKinds>,
     bounds: Res<WorldBounds>,
@@ -438,79 +621,135 @@ pub fn rebuild_mutual_field(
     mut field: ResMut<MutualField>,
     query: Query<(&AgentId, &Pose, &KindIndex), With<Vehicle>>,
 ) {
-    let kinds = &kinds.0;
-    if kinds.iter().all(|k| k.carries.is_none()) {
-        return;
-    }
-    let field = &mut *field;
-    // Groups by (shape, modality), in the order kinds list them.
-    let mut group_of_kind = Vec::with_capacity(kinds.len());
-    let mut keys: Vec<(FieldShape, Modality)> = Vec::new();
-    for k in kinds {
-        group_of_kind.push(k.carries.map(|e| {
-            let key = (e.shape, e.modality);
-            match keys.iter().position(|q| *q == key) {
-                Some(g) => g,
-                None => {
-                    keys.push(key);
-                    keys.len() - 1
+    let vehicles = query
+        .iter()
+        .map(|(id, pose, kind)| (id.0, kind.0, pose.position));
+    field.rebuild(&kinds.0, &bounds, par.enabled, vehicles);
+}
+
+impl MutualField {
+    /// Sets up one group per (shape, modality) that the kinds carry, in the order kinds list
+    /// them, and returns each kind's group; `None` when no kind carries a source.
+    pub fn prepare(&mut self, kinds: &[VehicleParams]) -> Option<Vec<Option<usize>>> {
+        if kinds.iter().all(|k| k.carries.is_none()) {
+            return None;
+        }
+        let mut group_of_kind = Vec::with_capacity(kinds.len());
+        let mut keys: Vec<(FieldShape, Modality)> = Vec::new();
+        for k in kinds {
+            group_of_kind.push(k.carries.map(|e| {
+                let key = (e.shape, e.modality);
+                match keys.iter().position(|q| *q == key) {
+                    Some(g) => g,
+                    None => {
+                        keys.push(key);
+                        keys.len() - 1
+                    }
                 }
-            }
-        }));
+            }));
+        }
+        if self.groups.len() != keys.len() {
+            self.groups = keys
+                .iter()
+                .map(|&(shape, modality)| EmissionGroup {
+                    modality,
+                    shape,
+                    count: 0,
+                    emitters: Vec::new(),
+                    grid: None,
+                })
+                .collect();
+        }
+        Some(group_of_kind)
     }
-    if field.groups.len() != keys.len() {
-        field.groups = keys
+
+    /// The grid group `g` of `count` emitters is read from, set up for this world, or `None`
+    /// (and the group's grid dropped) when it is summed exactly.
+    pub fn grid_for(
+        &mut self,
+        g: usize,
+        bounds: &WorldBounds,
+        count: usize,
+    ) -> Option<&mut GaussianGrid> {
+        let settings = self.settings;
+        let group = &mut self.groups[g];
+        group.count = count;
+        let sigma = match group.shape {
+            FieldShape::Gaussian { sigma } => sigma,
+            FieldShape::InverseSquare { .. } => {
+                group.grid = None;
+                return None;
+            }
+        };
+        let use_grid = match settings.method {
+            _ if bounds.boundary == Boundary::Open => false,
+            MutualMethod::Exact => false,
+            MutualMethod::Grid => true,
+            MutualMethod::Auto => count > GRID_THRESHOLD,
+        };
+        if !use_grid {
+            group.grid = None;
+            return None;
+        }
+        Some(
+            group
+                .grid
+                .get_or_insert_with(|| GaussianGrid::new(bounds, sigma, settings.cell)),
+        )
+    }
+
+    /// Gathers the emitters among `vehicles` (id, kind, position) into their groups, in id
+    /// order, and builds each group's grid where the settings call for one.
+    pub fn rebuild(
+        &mut self,
+        kinds: &[VehicleParams],
+        bounds: &WorldBounds,
+        parallel: bool,
+        vehicles: impl Iterator<Item = (u32, u16, DVec2)>,
+    ) {
+        let Some(group_of_kind) = self.prepare(kinds) else {
+            return;
+        };
+        // Emitters in id order into their groups, so the order of the sums is fixed. They
+        // usually arrive as a few runs of increasing ids, which the stable sort merges in
+        // linear time.
+        for group in &mut self.groups {
+            group.emitters.clear();
+        }
+        for (id, kind, position) in vehicles {
+            let k = usize::from(kind);
+            if let (Some(g), Some(e)) = (group_of_kind[k], kinds[k].carries) {
+                self.groups[g].emitters.push(Emitter {
+                    id,
+                    position,
+                    amplitude: e.amplitude,
+                });
+            }
+        }
+        for g in 0..self.groups.len() {
+            let mut emitters = std::mem::take(&mut self.groups[g].emitters);
+            sort_by_id(&mut emitters);
+            if let Some(grid) = self.grid_for(g, bounds, emitters.len()) {
+                grid.build(&emitters, parallel);
+            }
+            self.groups[g].emitters = emitters;
+        }
+    }
+
+    /// For each kind, what its own carried source adds at each of its sensors through the
+    /// groups read from a grid ([`MutualField::own_contribution`]): computed once per tick,
+    /// and taken off every reading.
+    pub fn own_table(&self, kinds: &[VehicleParams]) -> Vec<[f64; MAX_SENSORS]> {
+        kinds
             .iter()
-            .map(|&(shape, modality)| EmissionGroup {
-                modality,
-                shape,
-                emitters: Vec::new(),
-                grid: None,
+            .map(|k| {
+                let mut row = [0.0; MAX_SENSORS];
+                for (slot, s) in row.iter_mut().zip(&k.sensors) {
+                    *slot = self.own_contribution(k.carries, s.modality, s.position);
+                }
+                row
             })
-            .collect();
-    }
-    // Emitters in id order into their groups, so the order of the sums is fixed. Vehicles
-    // are spawned in id order and share one table, so the query already yields them in id
-    // order; should it not, they are sorted.
-    for group in &mut field.groups {
-        group.emitters.clear();
-    }
-    for (id, pose, kind) in &query {
-        let k = kind.0 as usize;
-        if let (Some(g), Some(e)) = (group_of_kind[k], kinds[k].carries) {
-            field.groups[g].emitters.push(Emitter {
-                id: id.0,
-                position: pose.position,
-                amplitude: e.amplitude,
-            });
-        }
-    }
-    for group in &mut field.groups {
-        if !group.emitters.windows(2).all(|w| w[0].id < w[1].id) {
-            group.emitters.sort_unstable_by_key(|e| e.id);
-        }
-    }
-    let settings = field.settings;
-    for group in &mut field.groups {
-        let gaussian = match group.shape {
-            FieldShape::Gaussian { sigma } => Some(sigma),
-            FieldShape::InverseSquare { .. } => None,
-        };
-        let use_grid = match (settings.method, gaussian) {
-            (_, None) | (MutualMethod::Exact, _) => false,
-            (_, Some(_)) if bounds.boundary == Boundary::Open => false,
-            (MutualMethod::Grid, Some(_)) => true,
-            (MutualMethod::Auto, Some(_)) => group.emitters.len() > GRID_THRESHOLD,
-        };
-        match (use_grid, gaussian) {
-            (true, Some(sigma)) => {
-                let grid = group
-                    .grid
-                    .get_or_insert_with(|| GaussianGrid::new(&bounds, sigma, settings.cell));
-                grid.build(&group.emitters, par.enabled);
-            }
-            _ => group.grid = None,
-        }
+            .collect()
     }
 }
 
@@ -562,6 +801,128 @@ mod tests {
         let exact = (-100.0f64 * 0.02 * 0.02).exp();
         // Near its peak a single kernel is reproduced to about half a percent.
         assert!((across - exact).abs() < 6e-3, "{across} vs {exact}");
+    }
+
+    #[test]
+    fn lane_sampling_gives_the_bits_of_point_sampling() {
+        let mut next = crate::testing::uniform(0x9e37_79b9_7f4a_7c15u64);
+        for boundary in [Boundary::Torus, Boundary::Reflect] {
+            let b = bounds(boundary);
+            let mut grid = GaussianGrid::new(&b, 100.0, None);
+            let emitters: Vec<Emitter> = (0..300)
+                .map(|id| Emitter {
+                    id,
+                    position: DVec2::new(2.0 * next(), 2.0 * next()),
+                    amplitude: 1.0 + next(),
+                })
+                .collect();
+            grid.build(&emitters, false);
+            let (nx, _) = grid.dims();
+            let h = 2.0 / nx as f64;
+            // Points inside, on nodes, on the last cell, just outside, far outside, NaN.
+            let mut points: Vec<DVec2> = (0..4000)
+                .map(|_| DVec2::new(2.4 * next() - 0.2, 2.4 * next() - 0.2))
+                .collect();
+            for k in 0..=nx {
+                points.push(DVec2::new(k as f64 * h, 1.0));
+                points.push(DVec2::new(1.0, k as f64 * h));
+            }
+            points.extend([
+                DVec2::new(2.0, 2.0),
+                DVec2::new(2.0f64.next_down(), 0.0),
+                DVec2::new(-1e-300, 0.5),
+                DVec2::new(1e300, 0.5),
+                DVec2::new(f64::NAN, 0.5),
+                DVec2::new(0.5, f64::INFINITY),
+            ]);
+            for chunk in points.chunks(64) {
+                let (mut x, mut y, mut out) = ([0.0; 64], [0.0; 64], [0.0; 64]);
+                for (i, p) in chunk.iter().enumerate() {
+                    (x[i], y[i]) = (p.x, p.y);
+                }
+                grid.sample_lanes(&x, &y, chunk.len(), &mut out);
+                for (i, p) in chunk.iter().enumerate() {
+                    let want = grid.sample(*p);
+                    assert_eq!(out[i].to_bits(), want.to_bits(), "{boundary:?} at {p}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn lane_splatting_gives_the_bits_of_point_splatting() {
+        for boundary in [Boundary::Torus, Boundary::Reflect] {
+            let b = bounds(boundary);
+            let grid = GaussianGrid::new(&b, 100.0, None);
+            let (mut one, mut lanes) = (grid.values.clone(), grid.values.clone());
+            let (mut x, mut y) = ([0.0; 64], [0.0; 64]);
+            for round in 0..40 {
+                for i in 0..64 {
+                    // Inside, on the edges, outside and across the wrap.
+                    let k = (round * 64 + i) as f64;
+                    x[i] = (k * 0.618_033_988_7) % 2.6 - 0.3;
+                    y[i] = (k * 0.414_213_562_3) % 2.6 - 0.3;
+                }
+                if round == 0 {
+                    (x[0], y[0], x[1], y[1]) = (0.0, 0.0, 2.0, 2.0f64.next_down());
+                }
+                let live = 64 - round % 7;
+                let amplitude = 1.0 + round as f64 / 8.0;
+                let mut a = Splat {
+                    geometry: grid.geometry(),
+                    grid: &mut one,
+                };
+                for i in 0..live {
+                    a.add(DVec2::new(x[i], y[i]), amplitude);
+                }
+                let mut c = Splat {
+                    geometry: grid.geometry(),
+                    grid: &mut lanes,
+                };
+                c.add_lanes(&x, &y, live, amplitude);
+            }
+            assert!(one.iter().any(|v| *v != 0.0));
+            assert!(
+                one.iter()
+                    .zip(&lanes)
+                    .all(|(p, q)| p.to_bits() == q.to_bits()),
+                "{boundary:?}"
+            );
+        }
+    }
+
+    #[test]
+    fn the_row_pass_sums_each_output_in_tap_order() {
+        // The row pass runs tap by tap over the line; it must give the bits of the plain
+        // per-output sum k0·x[i] + k1·(x[i-1] + x[i+1]) + …, wrapped or zero-padded.
+        let line: Vec<f64> = (0..37).map(|i| ((i * 7919) % 101) as f64 / 13.0).collect();
+        let kernel: Vec<f64> = (0..9).map(|j| (-0.3 * (j * j) as f64).exp()).collect();
+        for periodic in [true, false] {
+            let mut out = vec![0.0; line.len()];
+            convolve(&line, &kernel, periodic, &mut out);
+            let n = line.len() as i64;
+            let at = |i: i64| {
+                if periodic {
+                    line[i.rem_euclid(n) as usize]
+                } else if (0..n).contains(&i) {
+                    line[i as usize]
+                } else {
+                    0.0
+                }
+            };
+            for (i, got) in out.iter().enumerate() {
+                let i = i as i64;
+                let mut acc = kernel[0] * at(i);
+                for (j, w) in kernel.iter().enumerate().skip(1) {
+                    acc += w * (at(i - j as i64) + at(i + j as i64));
+                }
+                assert_eq!(
+                    got.to_bits(),
+                    acc.to_bits(),
+                    "periodic {periodic}, output {i}"
+                );
+            }
+        }
     }
 
     #[test]

@@ -13,9 +13,14 @@
 //! are functions of the pose and the step.
 //!
 //! The engine runs in `f64` or `f32` ([`Precision`]); its kernels are compiled for every
-//! [`SimdPath`] and give the same bits on each. It covers every scenario without carried
-//! sources, noise, moving or scheduled sources and gradient followers
-//! ([`unsupported`]); the others run on the general systems.
+//! [`SimdPath`] and give the same bits on each. It covers every scenario without noise,
+//! moving or scheduled sources and gradient followers ([`unsupported`]); the others run on
+//! the general systems.
+//!
+//! Carried sources are sensed through the same [`MutualField`] as on the general systems:
+//! [`gather_packs`] collects the carriers from the packs in id order and builds the field
+//! each tick, and [`sense_pack`] samples it at each live lane's sensors (a gather from the
+//! grid, scalar per lane; the rest of the tick stays vectorised).
 
 // The kernels index several arrays of one length with one counter: that is the form the
 // vectoriser handles best and the clearest to read next to the scalar systems.
@@ -25,10 +30,11 @@ use bevy_ecs::prelude::*;
 use serde::{Deserialize, Serialize};
 
 use crate::components::{MAX_SENSORS, Pose};
-use crate::field::{FieldShape, Source};
+use crate::field::{FieldShape, Modality, Source};
 use crate::lanes::{Real, SimdPath, dispatch, exp_lanes, sin_cos_lanes};
+use crate::mutual::{Emitter, MutualField, sort_by_id};
 use crate::parallel::Parallelism;
-use crate::resources::{Response, VehicleParams, WorldBounds, min_image};
+use crate::resources::{Response, VehicleKinds, VehicleParams, WorldBounds, min_image};
 use crate::sim::SimConfig;
 use crate::wrap::{Boundary, reflect_coordinate, wrap_coordinate};
 
@@ -147,6 +153,7 @@ pub struct PackedSensor<F> {
     px: F,
     py: F,
     gain: F,
+    modality: Modality,
     sources: Vec<PackedSource<F>>,
 }
 
@@ -197,8 +204,6 @@ pub struct PackedModel<F> {
 pub fn unsupported(config: &SimConfig, has_gradient_followers: bool) -> Option<&'static str> {
     if has_gradient_followers {
         Some("gradient followers")
-    } else if config.kinds.0.iter().any(|k| k.carries.is_some()) {
-        Some("vehicles that carry sources")
     } else if config.noise.sensor > 0.0 || config.noise.motor > 0.0 {
         Some("sensor or motor noise")
     } else if config.sources.0.iter().any(|s| !s.is_static()) {
@@ -233,6 +238,7 @@ impl<F: Real> PackedModel<F> {
                     px: f(s.position.x),
                     py: f(s.position.y),
                     gain: f(s.gain),
+                    modality: s.modality,
                     sources: config
                         .sources
                         .0
@@ -289,15 +295,31 @@ pub type PackReadings<F> = [[F; PACK]; MAX_SENSORS];
 /// The drive of each motor of one pack: `[motor][lane]`.
 pub type PackWheels<F> = [[F; PACK]; 2];
 
-/// Sense: the field at every sensor of every lane, from the cached trigonometry.
+/// The field of carried sources as one tick's sensing reads it.
+#[derive(Clone, Copy, Debug)]
+pub struct MutualView<'a> {
+    /// The field, gathered from this tick's poses.
+    pub field: &'a MutualField,
+    /// The world, for the exact sum's offsets.
+    pub bounds: &'a WorldBounds,
+    /// [`MutualField::own_table`]: what each kind's own source adds through the grid.
+    pub own: &'a [[f64; MAX_SENSORS]],
+}
+
+/// Sense: the field at every sensor of every lane, from the cached trigonometry, plus the
+/// sources other vehicles carry when `mutual` is given.
 #[inline(always)]
-pub fn sense_pack<F: Real>(model: &PackedModel<F>, pack: &VehiclePack<F>) -> PackReadings<F> {
+pub fn sense_pack<F: Real>(
+    model: &PackedModel<F>,
+    pack: &VehiclePack<F>,
+    mutual: Option<&MutualView>,
+) -> PackReadings<F> {
     let kind = &model.kinds[usize::from(pack.kind)];
     let b = &model.bounds;
     let torus = b.boundary == Boundary::Torus;
     let mut readings = [[F::ZERO; PACK]; MAX_SENSORS];
     let (mut wx, mut wy, mut t) = ([F::ZERO; PACK], [F::ZERO; PACK], [F::ZERO; PACK]);
-    for (acc, sensor) in readings.iter_mut().zip(&kind.sensors) {
+    for (k, (acc, sensor)) in readings.iter_mut().zip(&kind.sensors).enumerate() {
         // The seed's body transform, in np.dot's order, as `body_to_world_with` writes it.
         for i in 0..PACK {
             wx[i] = pack.cos[i] * sensor.px + (-pack.sin[i]) * sensor.py + pack.x[i];
@@ -325,6 +347,31 @@ pub fn sense_pack<F: Real>(model: &PackedModel<F>, pack: &VehiclePack<F>) -> Pac
                 PackedShape::InverseSquare { core2 } => {
                     for i in 0..PACK {
                         acc[i] += src.amplitude / (F::ONE + t[i] / core2);
+                    }
+                }
+            }
+        }
+        if let Some(m) = mutual {
+            // As `sense_light` adds it: the field at the sensor less the vehicle's own
+            // emission, in f64.
+            let own = m.own[usize::from(pack.kind)][k];
+            let live = usize::from(pack.len);
+            let at = |i: usize| glam::DVec2::new(wx[i].to_f64(), wy[i].to_f64());
+            match m.field.only_grid(sensor.modality) {
+                Some(grid) => {
+                    let (mut px, mut py, mut v) = ([0.0; PACK], [0.0; PACK], [0.0; PACK]);
+                    for i in 0..PACK {
+                        (px[i], py[i]) = (wx[i].to_f64(), wy[i].to_f64());
+                    }
+                    grid.sample_lanes(&px, &py, live, &mut v);
+                    for i in 0..live {
+                        acc[i] += F::from_f64((0.0 + v[i]) - own);
+                    }
+                }
+                None => {
+                    for i in 0..live {
+                        let v = m.field.sample(m.bounds, sensor.modality, at(i), pack.id[i]);
+                        acc[i] += F::from_f64(v - own);
                     }
                 }
             }
@@ -459,47 +506,152 @@ pub fn wrap_pack<F: Real>(model: &PackedModel<F>, pack: &mut VehiclePack<F>) {
 
 /// One whole tick of one pack.
 #[inline(always)]
-pub fn step_pack<F: Real>(model: &PackedModel<F>, pack: &mut VehiclePack<F>) {
-    let readings = sense_pack(model, pack);
+pub fn step_pack<F: Real>(
+    model: &PackedModel<F>,
+    mutual: Option<&MutualView>,
+    pack: &mut VehiclePack<F>,
+) {
+    let readings = sense_pack(model, pack, mutual);
     let wheels = drive_pack(model, pack.kind, &readings);
     integrate_pack(model, pack, &wheels);
     wrap_pack(model, pack);
 }
 
 /// [`step_pack`] compiled for `path`.
-pub fn step_pack_on<F: Real>(path: SimdPath, model: &PackedModel<F>, pack: &mut VehiclePack<F>) {
-    dispatch!(path, || step_pack(model, pack))
+pub fn step_pack_on<F: Real>(
+    path: SimdPath,
+    model: &PackedModel<F>,
+    mutual: Option<&MutualView>,
+    pack: &mut VehiclePack<F>,
+) {
+    // Two copies of the kernel, so that the common one without carried sources carries no
+    // trace of the mutual field's code.
+    match mutual {
+        None => dispatch!(path, || step_pack(model, None, pack)),
+        Some(m) => dispatch!(path, || step_pack(model, Some(m), pack)),
+    }
+}
+
+/// [`sense_pack`] compiled for `path`.
+pub fn sense_pack_on<F: Real>(
+    path: SimdPath,
+    model: &PackedModel<F>,
+    mutual: Option<&MutualView>,
+    pack: &VehiclePack<F>,
+) -> PackReadings<F> {
+    dispatch!(path, || sense_pack(model, pack, mutual))
+}
+
+/// Builds [`MutualField`] from the carriers in the packs: the packed engine's half of
+/// `SimSystems::Stimuli`. A group read from a grid is splatted straight from the packs, in
+/// table order and in a fixed number of chunks of packs, in parallel; a group summed exactly
+/// is gathered into id order, as on the general engine.
+pub fn gather_packs<F: Real>(
+    kinds: Res<VehicleKinds>,
+    bounds: Res<WorldBounds>,
+    par: Res<Parallelism>,
+    simd: Res<SimdChoice>,
+    mut field: ResMut<MutualField>,
+    query: Query<&VehiclePack<F>>,
+) {
+    let (kinds, path) = (&kinds.0, simd.0);
+    let Some(group_of_kind) = field.prepare(kinds) else {
+        return;
+    };
+    let packs: Vec<&VehiclePack<F>> = query.iter().collect();
+    for g in 0..field.groups.len() {
+        let members: Vec<&VehiclePack<F>> = packs
+            .iter()
+            .copied()
+            .filter(|p| group_of_kind[usize::from(p.kind)] == Some(g))
+            .collect();
+        let count = members.iter().map(|p| usize::from(p.len)).sum();
+        let amplitude = |p: &VehiclePack<F>| {
+            kinds[usize::from(p.kind)]
+                .carries
+                .map_or(0.0, |e| e.amplitude)
+        };
+        let mut emitters = std::mem::take(&mut field.groups[g].emitters);
+        emitters.clear();
+        match field.grid_for(g, &bounds, count) {
+            Some(grid) => {
+                let chunks = crate::mutual::splat_chunks(count).min(members.len());
+                let per_chunk = members.len().div_ceil(chunks.max(1)).max(1);
+                grid.build_from(chunks, par.enabled, |c, splat| {
+                    dispatch!(path, || {
+                        let (mut x, mut y) = ([0.0; PACK], [0.0; PACK]);
+                        for pack in members.iter().skip(c * per_chunk).take(per_chunk) {
+                            for i in 0..PACK {
+                                (x[i], y[i]) = (pack.x[i].to_f64(), pack.y[i].to_f64());
+                            }
+                            splat.add_lanes(&x, &y, usize::from(pack.len), amplitude(pack));
+                        }
+                    })
+                });
+            }
+            None => {
+                for pack in &members {
+                    let a = amplitude(pack);
+                    emitters.extend((0..usize::from(pack.len)).map(|i| Emitter {
+                        id: pack.id[i],
+                        position: glam::DVec2::new(pack.x[i].to_f64(), pack.y[i].to_f64()),
+                        amplitude: a,
+                    }));
+                }
+                sort_by_id(&mut emitters);
+            }
+        }
+        field.groups[g].emitters = emitters;
+    }
 }
 
 /// Steps every pack one tick: sense, act, integrate and wrap, pack by pack.
+// A system takes each resource it reads as a parameter; bundling them would only hide that.
+#[allow(clippy::too_many_arguments)]
 pub fn step_packs<F: Real>(
     model: Res<PackedModel<F>>,
     simd: Res<SimdChoice>,
     par: Res<Parallelism>,
+    field: Res<MutualField>,
+    kinds: Res<VehicleKinds>,
+    bounds: Res<WorldBounds>,
     mut query: Query<&mut VehiclePack<F>>,
 ) {
     let (model, path) = (&*model, simd.0);
+    let own = match field.is_empty() {
+        true => Vec::new(),
+        false => field.own_table(&kinds.0),
+    };
+    let view = MutualView {
+        field: &field,
+        bounds: &bounds,
+        own: &own,
+    };
+    let mutual = (!field.is_empty()).then_some(&view);
     if par.enabled {
         query
             .par_iter_mut()
             .batching_strategy(bevy_ecs::batching::BatchingStrategy::fixed(
                 (par.batch_size / PACK).max(1),
             ))
-            .for_each(|mut pack| step_pack_on(path, model, &mut pack));
+            .for_each(|mut pack| step_pack_on(path, model, mutual, &mut pack));
     } else {
         for mut pack in &mut query {
-            step_pack_on(path, model, &mut pack);
+            step_pack_on(path, model, mutual, &mut pack);
         }
     }
 }
 
-/// Groups vehicles (id, kind, pose), in id order, into packs per kind, lazily.
+/// Groups vehicles (id, kind, pose), in id order, into packs per kind, lazily. A pack is
+/// emitted when it is full or holds its kind's last vehicle.
 ///
 /// The iterator knows exactly how many packs it yields, so `World::spawn_batch` reserves its
 /// table once and the packs are built straight into it.
 pub struct PackIter<F: Real, I> {
     vehicles: I,
     open: Vec<Option<VehiclePack<F>>>,
+    /// Vehicles of each kind not yet packed.
+    left: Vec<usize>,
     remaining: usize,
 }
 
@@ -509,6 +661,7 @@ impl<F: Real, I: Iterator<Item = (u32, u16, Pose)>> PackIter<F, I> {
         PackIter {
             vehicles,
             open: vec![None; per_kind.len()],
+            left: per_kind.to_vec(),
             remaining: per_kind.iter().map(|n| n.div_ceil(PACK)).sum(),
         }
     }
@@ -519,10 +672,15 @@ impl<F: Real, I: Iterator<Item = (u32, u16, Pose)>> Iterator for PackIter<F, I> 
 
     fn next(&mut self) -> Option<VehiclePack<F>> {
         for (id, kind, pose) in self.vehicles.by_ref() {
-            let slot = &mut self.open[usize::from(kind)];
+            let k = usize::from(kind);
+            let slot = &mut self.open[k];
             let pack = slot.get_or_insert_with(|| VehiclePack::new(kind));
             pack.push(id, &pose);
-            if pack.is_full() {
+            self.left[k] = self.left[k].saturating_sub(1);
+            // A kind's last pack goes out as soon as it is complete, so that packs of kinds
+            // listed one after another come out in id order (carriers are then gathered
+            // already sorted).
+            if pack.is_full() || self.left[k] == 0 {
                 self.remaining -= 1;
                 return slot.take();
             }

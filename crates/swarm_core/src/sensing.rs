@@ -115,19 +115,7 @@ pub fn sense_light(
     let (mutual, step) = ((!mutual.is_empty()).then_some(&*mutual), clock.step);
     // What each kind's own carried source adds at each of its sensors through the grid,
     // computed once per tick instead of once per sensor.
-    let own: Vec<[f64; crate::MAX_SENSORS]> = match mutual {
-        Some(m) => kinds
-            .iter()
-            .map(|k| {
-                let mut row = [0.0; crate::MAX_SENSORS];
-                for (slot, s) in row.iter_mut().zip(&k.sensors) {
-                    *slot = m.own_contribution(k.carries, s.modality, s.position);
-                }
-                row
-            })
-            .collect(),
-        None => Vec::new(),
-    };
+    let own = mutual.map_or_else(Vec::new, |m| m.own_table(kinds));
     for_each_agent!(query, *par, |(id, pose, trig, kind, mut readings)| {
         let params = &kinds[kind.0 as usize];
         let turn = (trig.sin, trig.cos);

@@ -7,7 +7,10 @@ use crate::components::{
     AgentId, GradientFollower, KindIndex, Pose, SensorReadings, Vehicle, WheelSpeeds,
 };
 use crate::lanes::{Real, SimdPath};
-use crate::packed::{PackIter, PackedModel, Precision, SimdChoice, VehiclePack, step_packs};
+use crate::packed::{
+    MutualView, PackIter, PackedModel, Precision, SimdChoice, VehiclePack, gather_packs,
+    sense_pack_on, step_packs,
+};
 use crate::parallel::Parallelism;
 use crate::resources::{SimClock, Sources, VehicleKinds, WorldBounds};
 use crate::schedule::build_schedule;
@@ -203,9 +206,12 @@ impl Simulation {
         world.insert_resource(crate::mutual::MutualField::new(config.mutual));
         world.insert_resource(config.noise);
         world.insert_resource(SimClock { step });
+        // A packed vehicle that senses carried sources samples the field scalar per lane and
+        // costs about as much as a general one, so it goes parallel as early.
+        let carriers = config.kinds.0.iter().any(|k| k.carries.is_some());
         world.insert_resource(match engine {
-            Engine::General => Parallelism::for_agents(n_agents),
-            Engine::Packed(_) => Parallelism::for_packed(n_agents),
+            Engine::Packed(_) if !carriers => Parallelism::for_packed(n_agents),
+            _ => Parallelism::for_agents(n_agents),
         });
         world.insert_resource(SimdChoice(SimdPath::detect()));
         world.insert_resource(config.precision);
@@ -339,6 +345,31 @@ impl Simulation {
         out
     }
 
+    /// What every agent's sensors read in the current state, indexed by agent id: the
+    /// readings the next tick acts on (gains applied; zero for gradient followers and for
+    /// sensors a kind does not have). Computing them changes nothing the next tick uses.
+    pub fn readings(&mut self) -> Vec<SensorReadings> {
+        use bevy_ecs::system::RunSystemOnce;
+        let mut out = vec![SensorReadings::default(); self.n_agents];
+        match self.engine {
+            Engine::General => {
+                let world = &mut self.world;
+                let ran = world
+                    .run_system_once(crate::sensing::update_sources)
+                    .and_then(|()| world.run_system_once(crate::mutual::rebuild_mutual_field))
+                    .and_then(|()| world.run_system_once(crate::sensing::sense_light));
+                ran.expect("the general engine's resources are present");
+                let mut query = world.query::<(&AgentId, &SensorReadings)>();
+                for (id, readings) in query.iter(world) {
+                    out[id.0 as usize] = *readings;
+                }
+            }
+            Engine::Packed(Precision::F64) => packed_readings::<f64>(&mut self.world, &mut out),
+            Engine::Packed(Precision::F32) => packed_readings::<f32>(&mut self.world, &mut out),
+        }
+        out
+    }
+
     /// The whole dynamic state, as plain data.
     pub fn snapshot(&mut self) -> SimState {
         let blank = AgentState::new(AgentBody::Vehicle(KindIndex(0)), Pose::default());
@@ -416,8 +447,44 @@ fn spawn_packed<F: Real>(
     world.spawn_batch(PackIter::<F, _>::new(vehicles, per_kind));
     let mut schedule = Schedule::default();
     schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
-    schedule.add_systems(step_packs::<F>.in_set(crate::SimSystems::Sense));
+    schedule.configure_sets((crate::SimSystems::Stimuli, crate::SimSystems::Sense).chain());
+    schedule.add_systems((
+        gather_packs::<F>.in_set(crate::SimSystems::Stimuli),
+        step_packs::<F>.in_set(crate::SimSystems::Sense),
+    ));
     schedule
+}
+
+/// What every live lane's sensors read now: the carried sources are gathered from the
+/// current poses, as the next tick will gather them.
+fn packed_readings<F: Real>(world: &mut World, out: &mut [SensorReadings]) {
+    use bevy_ecs::system::RunSystemOnce;
+    world
+        .run_system_once(gather_packs::<F>)
+        .expect("the packed engine's resources are present");
+    let field = world.resource::<crate::mutual::MutualField>();
+    let kinds = &world.resource::<VehicleKinds>().0;
+    let own = field.own_table(kinds);
+    let view = MutualView {
+        field,
+        bounds: world.resource::<WorldBounds>(),
+        own: &own,
+    };
+    let mutual = (!field.is_empty()).then_some(&view);
+    let model = world.resource::<PackedModel<F>>();
+    let path = world.resource::<SimdChoice>().0;
+    let mut query = world
+        .try_query::<&VehiclePack<F>>()
+        .expect("packs are registered");
+    for pack in query.iter(world) {
+        let readings = sense_pack_on(path, model, mutual, pack);
+        for i in 0..usize::from(pack.len) {
+            let slot = &mut out[pack.id[i] as usize].0;
+            for (s, r) in slot.iter_mut().zip(&readings) {
+                *s = r[i].to_f64();
+            }
+        }
+    }
 }
 
 /// Calls `visit(id, kind, pose)` for every live lane of every pack.

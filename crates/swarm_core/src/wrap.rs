@@ -66,7 +66,16 @@ pub(crate) fn wrap_coordinate<F: Real>(x: F, min: F, max: F) -> F {
         return x;
     }
     let size = max - min;
-    let r = (x - min).rem_euclid(size);
+    let a = x - min;
+    // Within one period of the world, `rem_euclid` is `a + size` or `a - size` (its `%` is
+    // then exact), computed here without the slow `fmod` call; the bits are the same.
+    let r = if a < F::ZERO && a > -size {
+        a + size
+    } else if a >= size && a < size + size {
+        a - size
+    } else {
+        a.rem_euclid(size)
+    };
     // rem_euclid may round up to exactly `size` for tiny negative inputs.
     if r >= size { min } else { min + r }
 }
@@ -124,6 +133,33 @@ mod tests {
         Pose {
             position: DVec2::new(x, y),
             heading: 0.3,
+        }
+    }
+
+    #[test]
+    fn the_fast_torus_wrap_gives_the_bits_of_rem_euclid() {
+        let reference = |x: f64, min: f64, max: f64| {
+            if x >= min && x < max {
+                return x;
+            }
+            let size = max - min;
+            let r = (x - min).rem_euclid(size);
+            if r >= size { min } else { min + r }
+        };
+        let mut next = crate::testing::uniform(0x2545_f491_4f6c_dd1du64);
+        for (min, max) in [(0.0, 2.0), (-0.0, 1.0), (-3.5, 7.25), (1e-3, 1e-3 + 1e-9)] {
+            let size: f64 = max - min;
+            let mut edges = vec![min, max, min - size, max + size, min + 2.0 * size];
+            edges.extend([-0.0, 1e-300, -1e-300].map(|e| min + e));
+            for _ in 0..20_000 {
+                edges.push(min + (next() * 6.0 - 3.0) * size);
+            }
+            for x in edges {
+                for x in [x, x.next_up(), x.next_down()] {
+                    let (got, want) = (wrap_coordinate(x, min, max), reference(x, min, max));
+                    assert_eq!(got.to_bits(), want.to_bits(), "{x} in [{min}, {max})");
+                }
+            }
         }
     }
 

@@ -6,12 +6,13 @@ use std::path::PathBuf;
 #[derive(Debug, thiserror::Error)]
 pub enum ScenarioError {
     /// The file could not be read.
-    #[error("cannot read scenario {}: {source}", path.display())]
+    #[error("cannot read scenario {}: {error}", path.display())]
     Io {
         /// The file.
         path: PathBuf,
-        /// The underlying error.
-        source: std::io::Error,
+        /// The underlying error, part of the message (not a separate source, so that an
+        /// error chain does not print it twice).
+        error: std::io::Error,
     },
     /// The path is a directory, a FIFO or something else that is not a regular file.
     #[error("scenario {} is not a regular file", path.display())]

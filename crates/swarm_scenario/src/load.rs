@@ -23,9 +23,9 @@ fn ron_options() -> ron::Options {
 
 /// Reads a scenario file, refusing non-files and oversized files before reading them.
 pub fn read_scenario_file(path: &Path) -> Result<Vec<u8>, ScenarioError> {
-    let io = |source| ScenarioError::Io {
+    let io = |error| ScenarioError::Io {
         path: path.to_path_buf(),
-        source,
+        error,
     };
     let meta = std::fs::metadata(path).map_err(io)?;
     if !meta.is_file() {
