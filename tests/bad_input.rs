@@ -267,6 +267,13 @@ fn a_run_that_overflows_f64_stops_with_a_message() {
         err.contains("diverged at step 1") && err.contains("agent 0"),
         "{err}"
     );
+    // The manifest says so too, with the reason, and keeps the last complete step.
+    let manifest: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(dir.join("out").join("run.json")).unwrap()).unwrap();
+    assert_eq!(manifest["status"], "failed");
+    assert_eq!(manifest["step"], 0);
+    let reason = manifest["error"].as_str().unwrap();
+    assert!(reason.contains("diverged at step 1"), "{reason}");
 }
 
 #[test]

@@ -69,6 +69,9 @@ pub enum RunStatus {
     Running,
     /// The run stopped early on a signal.
     Interrupted,
+    /// The run stopped on an error (`error` says which); outputs up to `step` are
+    /// complete, and a checkpoint, if any, resumes it.
+    Failed,
     /// Every output is complete.
     Complete,
 }
@@ -93,6 +96,9 @@ pub struct Manifest {
     pub frames: Option<FramesInfo>,
     /// The last step whose outputs are complete.
     pub step: u64,
+    /// Why the run failed, when it did.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
     /// How long things took.
     pub timings: Timings,
 }

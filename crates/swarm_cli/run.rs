@@ -144,15 +144,15 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         trajectory_format: args.trajectory_format,
         record_ids: args.record_ids.clone().map(|l| l.0),
     };
-    execute(
-        &plan,
-        &scenario,
-        sha256_hex(&copy),
-        None,
+    execute(Job {
+        plan: &plan,
+        scenario: &scenario,
+        scenario_sha256: sha256_hex(&copy),
+        resume: None,
         simd,
         started,
         verbosity,
-    )
+    })
 }
 
 /// `swarm resume`: continues a run from its checkpoint to the original final step.
@@ -221,27 +221,38 @@ pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<
             scenario.n_agents
         );
     }
-    execute(
-        &plan,
-        &scenario,
-        sha,
-        Some(checkpoint),
-        None,
+    execute(Job {
+        plan: &plan,
+        scenario: &scenario,
+        scenario_sha256: sha,
+        resume: Some(checkpoint),
+        simd: None,
         started,
         verbosity,
-    )
+    })
 }
 
-/// Runs `plan` from step 0 or from `resume` to its final step.
-pub(crate) fn execute(
-    plan: &RunPlan,
-    scenario: &Scenario,
-    scenario_sha256: String,
-    resume: Option<Checkpoint>,
-    simd: Option<swarm_core::SimdPath>,
-    started: Instant,
-    verbosity: Verbosity,
-) -> Result<ExitCode> {
+/// One run to carry out: what [`execute`] needs.
+pub(crate) struct Job<'a> {
+    /// The settings.
+    pub plan: &'a RunPlan,
+    /// The validated scenario.
+    pub scenario: &'a Scenario,
+    /// The sha256 of `OUT/scenario.ron`.
+    pub scenario_sha256: String,
+    /// The checkpoint to continue from, if resuming.
+    pub resume: Option<Checkpoint>,
+    /// A forced SIMD path.
+    pub simd: Option<swarm_core::SimdPath>,
+    /// When the command started.
+    pub started: Instant,
+    /// How much to say.
+    pub verbosity: Verbosity,
+}
+
+/// Runs `job.plan` from step 0 or from `job.resume` to its final step.
+pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
+    let (plan, scenario) = (job.plan, job.scenario);
     let out_dir = &plan.out_dir;
     let threads = match plan.threads {
         Some(n) => usize::from(n),
@@ -249,11 +260,14 @@ pub(crate) fn execute(
     };
     let threads_used = swarm_core::init_compute_pool(threads);
     let steps = plan.steps;
-    let started_unix = resume.as_ref().map_or_else(unix_now, |c| c.started_unix);
+    let started_unix = job
+        .resume
+        .as_ref()
+        .map_or_else(unix_now, |c| c.started_unix);
     let mut manifest = Manifest {
         swarm_version: env!("CARGO_PKG_VERSION").to_string(),
         scenario_file: plan.scenario_file.clone(),
-        scenario_sha256: scenario_sha256.clone(),
+        scenario_sha256: job.scenario_sha256.clone(),
         settings: Settings {
             steps,
             seed: plan.seed,
@@ -274,13 +288,42 @@ pub(crate) fn execute(
             height: p.settings.height,
             count: 0,
         }),
-        step: resume.as_ref().map_or(0, |c| c.state.step),
+        step: job.resume.as_ref().map_or(0, |c| c.state.step),
+        error: None,
         timings: Timings {
             started_unix,
             ..Timings::default()
         },
     };
     manifest.write(out_dir)?;
+    let outcome = simulate(job, &mut manifest);
+    if let Err(err) = &outcome {
+        manifest.status = RunStatus::Failed;
+        manifest.error = Some(format!("{err:#}"));
+        manifest.timings.finished_unix = Some(unix_now());
+        // Best effort: whatever stopped the run (a full disk, say) may stop this write too,
+        // and then `run.json` still says `running`.
+        let _ = manifest.write(out_dir);
+    }
+    outcome
+}
+
+/// The body of [`execute`] once `run.json` exists: builds or restores the simulation, runs
+/// it to the final step and finishes the outputs and `manifest`.
+fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
+    let Job {
+        plan,
+        scenario,
+        scenario_sha256,
+        resume,
+        simd,
+        started,
+        verbosity,
+    } = job;
+    let out_dir = &plan.out_dir;
+    let steps = plan.steps;
+    let threads_used = manifest.settings.threads;
+    let started_unix = manifest.timings.started_unix;
 
     let initial = scenario.initial_state();
     let bodies: Vec<_> = match plan.frames {

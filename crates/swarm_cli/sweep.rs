@@ -490,15 +490,15 @@ pub fn task(
         trajectory_format: crate::output::TrajectoryFormat::Csv,
         record_ids: None,
     };
-    execute(
-        &plan,
-        &scenario,
-        sha256_hex(copy.as_bytes()),
-        None,
-        None,
+    execute(crate::run::Job {
+        plan: &plan,
+        scenario: &scenario,
+        scenario_sha256: sha256_hex(copy.as_bytes()),
+        resume: None,
+        simd: None,
         started,
         verbosity,
-    )
+    })
 }
 
 /// Summary metrics of one run.
@@ -523,20 +523,6 @@ impl Metrics {
     }
 }
 
-/// The distance from `p` to the nearest source shining at `step`, where it is then.
-fn nearest(
-    sources: &[swarm_core::Source],
-    bounds: &swarm_core::WorldBounds,
-    step: u64,
-    p: glam::DVec2,
-) -> f64 {
-    sources
-        .iter()
-        .filter(|s| s.is_active(step))
-        .map(|s| bounds.offset(s.position_at(step), p).length())
-        .fold(f64::INFINITY, f64::min)
-}
-
 /// Reads a run's trajectory and computes its metrics.
 fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
     let scenario_path = run_dir.join("scenario.ron");
@@ -557,7 +543,7 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
     let (mut speed_sum, mut speed_n) = (0.0, 0u64);
     let size = bounds.size();
     read_trajectory_csv(&path, n, |step, id, p| {
-        let d = nearest(sources, &bounds, step, p);
+        let d = swarm_core::nearest_source_distance(sources, &bounds, step, p);
         dist_sum += d;
         dist_n += 1;
         near_n += u64::from(d < near);
@@ -577,7 +563,7 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
     let finals: Vec<f64> = last
         .iter()
         .flatten()
-        .map(|(step, p)| nearest(sources, &bounds, *step, *p))
+        .map(|(step, p)| swarm_core::nearest_source_distance(sources, &bounds, *step, *p))
         .collect();
     Ok(Metrics {
         final_distance: finals.iter().sum::<f64>() / finals.len().max(1) as f64,

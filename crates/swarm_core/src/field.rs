@@ -110,6 +110,19 @@ impl Source {
             .is_none_or(|[from, until]| from <= step && step < until)
     }
 
+    /// Where it is at step `step` in `bounds`: [`Source::position_at`], brought back into a
+    /// torus world as vehicles are.
+    pub fn world_position_at(&self, step: u64, bounds: &crate::WorldBounds) -> DVec2 {
+        let mut pose = crate::Pose {
+            position: self.position_at(step),
+            heading: 0.0,
+        };
+        if bounds.boundary == crate::Boundary::Torus {
+            crate::wrap::apply_boundary(bounds, &mut pose);
+        }
+        pose.position
+    }
+
     /// Its position at step `step`.
     pub fn position_at(&self, step: u64) -> DVec2 {
         let t = step as f64;
@@ -188,9 +201,61 @@ impl Source {
     }
 }
 
+/// The distance from `p` to the nearest of `sources` that shines at `step`, where it is
+/// then (infinite when none shines): the measure `swarm plot` and sweep metrics report.
+pub fn nearest_source_distance(
+    sources: &[Source],
+    bounds: &crate::WorldBounds,
+    step: u64,
+    p: DVec2,
+) -> f64 {
+    sources
+        .iter()
+        .filter(|s| s.is_active(step))
+        .map(|s| bounds.offset(s.position_at(step), p).length())
+        .fold(f64::INFINITY, f64::min)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn distances_are_to_the_sources_shining_then_where_they_are_then() {
+        let bounds = crate::WorldBounds {
+            min: DVec2::ZERO,
+            max: DVec2::splat(2.0),
+            boundary: crate::Boundary::Torus,
+        };
+        let mut moving = Source::light(
+            DVec2::new(0.5, 1.0),
+            1.0,
+            FieldShape::Gaussian { sigma: 1.0 },
+        );
+        moving.motion = Motion::Linear {
+            velocity: DVec2::new(0.1, 0.0),
+        };
+        let mut switching = Source::light(
+            DVec2::new(1.0, 0.6),
+            1.0,
+            FieldShape::Gaussian { sigma: 1.0 },
+        );
+        switching.active = Some([10, 20]);
+        let sources = [moving.clone(), switching];
+        let p = DVec2::new(1.0, 1.0);
+        let d = |step| nearest_source_distance(&sources, &bounds, step, p);
+        assert!((d(0) - 0.5).abs() < 1e-12, "{}", d(0));
+        assert!((d(3) - 0.2).abs() < 1e-12, "{}", d(3));
+        // The switched-on source (0.4 away) is nearer than the mover (0.7) while it shines.
+        assert!((d(12) - 0.4).abs() < 1e-12, "{}", d(12));
+        // Then it is off, and the mover at x = 2.5 is 0.5 away across the seam.
+        assert!((d(20) - 0.5).abs() < 1e-12, "{}", d(20));
+        // On the torus the mover comes round again: at step 25 it is at x = 3.0, i.e. 1.0.
+        assert!(d(25).abs() < 1e-12, "{}", d(25));
+        let w = moving.world_position_at(25, &bounds);
+        assert!((w - DVec2::new(1.0, 1.0)).length() < 1e-12, "{w}");
+        assert_eq!(nearest_source_distance(&[], &bounds, 0, p), f64::INFINITY);
+    }
 
     #[test]
     fn sources_move_and_switch_as_told() {

@@ -38,7 +38,7 @@ pub use components::{
     AgentId, GradientFollower, HeadingTrig, KindIndex, MAX_SENSORS, N_MOTORS, Pose, SensorReadings,
     Vehicle, WheelSpeeds,
 };
-pub use field::{FieldShape, Modality, Motion, Source};
+pub use field::{FieldShape, Modality, Motion, Source, nearest_source_distance};
 pub use kinematics::{follow_gradient, integrate_kinematics, integrate_pose};
 pub use lanes::SimdPath;
 pub use motors::{drive_motors, motor_drive};

@@ -74,14 +74,7 @@ pub fn update_sources(
         }
         let mut now = src.clone();
         if !src.is_static() {
-            let mut pose = Pose {
-                position: src.position_at(step),
-                heading: 0.0,
-            };
-            if bounds.boundary == crate::Boundary::Torus {
-                crate::wrap::apply_boundary(&bounds, &mut pose);
-            }
-            now.position = pose.position;
+            now.position = src.world_position_at(step, &bounds);
             now.motion = crate::field::Motion::Static;
         }
         active.0.push(now);

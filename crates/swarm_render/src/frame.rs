@@ -281,14 +281,7 @@ impl FrameJob {
         }
         let marker = (f64::from(s.view.width.min(s.view.height)) / 90.0).clamp(2.5, 8.0);
         for src in s.moving.iter().filter(|src| src.is_active(self.step)) {
-            let mut pose = Pose {
-                position: src.position_at(self.step),
-                heading: 0.0,
-            };
-            if s.bounds.boundary == swarm_core::Boundary::Torus {
-                swarm_core::apply_boundary(&s.bounds, &mut pose);
-            }
-            let p = s.view.to_pixel(pose.position);
+            let p = s.view.to_pixel(src.world_position_at(self.step, &s.bounds));
             canvas.disc(
                 p,
                 DVec2::splat(marker),

@@ -3,7 +3,7 @@
 
 use glam::DVec2;
 use plotters::prelude::*;
-use swarm_core::{Source, WorldBounds, field_at};
+use swarm_core::{Source, WorldBounds, field_at, nearest_source_distance};
 
 use crate::canvas::Canvas;
 use crate::color::{self, Rgb};
@@ -57,6 +57,20 @@ fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Draw(e.to_string())
 }
 
+/// A polyline as separate two-point segments. A `LineSeries` wider than one pixel joins its
+/// segments with miters that plotters does not clip, and at sharp turns (a vehicle reversing)
+/// they shoot far outside the chart (plotters issue #549); separate segments have no joins.
+fn segments<C: Clone>(
+    points: impl IntoIterator<Item = C>,
+    style: ShapeStyle,
+) -> Vec<PathElement<C>> {
+    let points: Vec<C> = points.into_iter().collect();
+    points
+        .windows(2)
+        .map(|w| PathElement::new(w.to_vec(), style))
+        .collect()
+}
+
 /// The pieces of a path between jumps across the world (edge rules that teleport).
 fn unbroken(path: &[(u64, DVec2)], size: DVec2) -> Vec<Vec<(f64, f64)>> {
     let mut pieces = vec![Vec::new()];
@@ -90,13 +104,12 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             .collect()
     };
     let bounds = input.bounds;
-    let nearest = |p: DVec2| {
-        input
-            .sources
-            .iter()
-            .map(|s| bounds.offset(s.position, p).length())
-            .fold(f64::INFINITY, f64::min)
-    };
+    // Distances are to the nearest source shining at that step, where it is then.
+    let nearest = |step: u64, p: DVec2| nearest_source_distance(input.sources, &bounds, step, p);
+    // Fixed sources make the shaded field; sources that move or switch are drawn as their
+    // track over the run instead, ending in a marker where they are at the last step.
+    let (fixed, moving): (Vec<Source>, Vec<Source>) =
+        input.sources.iter().cloned().partition(Source::is_static);
     let last_step = paths
         .iter()
         .filter_map(|(_, p)| p.last().map(|r| r.0))
@@ -127,13 +140,13 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             .disable_mesh()
             .draw()
             .map_err(err)?;
-        if !input.sources.is_empty() {
+        if !fixed.is_empty() {
             let n = 80;
             let cell = (max - min) / n as f64;
             let values: Vec<f64> = (0..n * n)
                 .map(|k| {
                     let c = min + cell * DVec2::new((k % n) as f64 + 0.5, (k / n) as f64 + 0.5);
-                    field_at(input.sources, &bounds, c)
+                    field_at(&fixed, &bounds, c)
                 })
                 .collect();
             let lo = values.iter().copied().fold(f64::INFINITY, f64::min);
@@ -148,7 +161,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 }))
                 .map_err(err)?;
             chart
-                .draw_series(input.sources.iter().map(|s| {
+                .draw_series(fixed.iter().map(|s| {
                     Circle::new(
                         (s.position.x, s.position.y),
                         6,
@@ -163,7 +176,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             let c = rgb(color::kind_color(*kind));
             for piece in unbroken(path, max - min) {
                 let series = chart
-                    .draw_series(LineSeries::new(piece, c.stroke_width(2)))
+                    .draw_series(segments(piece, c.stroke_width(2)))
                     .map_err(err)?;
                 if let Some(seen) = labelled.get_mut(*kind)
                     && !*seen
@@ -184,6 +197,32 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                     )))
                     .map_err(err)?;
             }
+        }
+        // Moving and switching sources over the paths, so that their tracks stay visible.
+        for s in &moving {
+            let samples = last_step.min(2000);
+            let track: Vec<(u64, DVec2)> = (0..=samples)
+                .map(|k| k * last_step / samples)
+                .map(|step| (step, s.world_position_at(step, &bounds)))
+                .collect();
+            for piece in unbroken(&track, max - min) {
+                chart
+                    .draw_series(DashedLineSeries::new(
+                        piece,
+                        5,
+                        4,
+                        rgb(color::SOURCE_FILL).stroke_width(2),
+                    ))
+                    .map_err(err)?;
+            }
+            let end = s.world_position_at(last_step, &bounds);
+            let style = match s.is_active(last_step) {
+                true => rgb(color::SOURCE_FILL).filled(),
+                false => rgb(color::SOURCE_FILL).stroke_width(2),
+            };
+            chart
+                .draw_series(std::iter::once(Circle::new((end.x, end.y), 6, style)))
+                .map_err(err)?;
         }
         chart
             .configure_series_labels()
@@ -213,7 +252,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             let xs = path.iter().map(|(t, p)| (*t as f64, p.x));
             let ys = path.iter().map(|(t, p)| (*t as f64, p.y));
             let sx = coords
-                .draw_series(LineSeries::new(xs, c.stroke_width(2)))
+                .draw_series(segments(xs, c.stroke_width(2)))
                 .map_err(err)?;
             if n == 0 {
                 sx.label("x").legend(move |(x, y)| {
@@ -240,7 +279,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
         if !input.sources.is_empty() {
             let dmax = paths
                 .iter()
-                .flat_map(|(_, p)| p.iter().map(|(_, q)| nearest(*q)))
+                .flat_map(|(_, p)| p.iter().map(|(t, q)| nearest(*t, *q)))
                 .filter(|d| d.is_finite())
                 .fold(0.0, f64::max)
                 .max(1e-9);
@@ -259,21 +298,26 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             for &i in &chosen {
                 let (kind, path) = &paths[i];
                 let c = rgb(color::kind_color(*kind));
-                let line = path.iter().map(|(t, p)| (*t as f64, nearest(*p)));
-                dist.draw_series(LineSeries::new(line, c.stroke_width(2)))
+                let line = path
+                    .iter()
+                    .map(|(t, p)| (*t as f64, nearest(*t, *p)))
+                    .filter(|(_, d)| d.is_finite());
+                dist.draw_series(segments(line, c.stroke_width(2)))
                     .map_err(err)?;
             }
             if paths.len() > chosen.len() {
                 // The mean over every agent, for large runs.
                 let steps: Vec<u64> = paths[0].1.iter().map(|r| r.0).collect();
-                let mean = steps.iter().enumerate().map(|(k, t)| {
+                // Steps when no source shines have no distance and no point.
+                let mean = steps.iter().enumerate().filter_map(|(k, t)| {
                     let (sum, n) = paths
                         .iter()
-                        .filter_map(|(_, p)| p.get(k).map(|r| nearest(r.1)))
+                        .filter_map(|(_, p)| p.get(k).map(|r| nearest(r.0, r.1)))
+                        .filter(|d| d.is_finite())
                         .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
-                    (*t as f64, sum / n.max(1) as f64)
+                    (n > 0).then(|| (*t as f64, sum / n as f64))
                 });
-                dist.draw_series(LineSeries::new(mean, BLACK.stroke_width(3)))
+                dist.draw_series(segments(mean, BLACK.stroke_width(3)))
                     .map_err(err)?
                     .label("mean over all agents")
                     .legend(|(x, y)| {
@@ -396,7 +440,7 @@ pub fn plot_metric(
             }))
             .map_err(err)?;
         chart
-            .draw_series(LineSeries::new(
+            .draw_series(segments(
                 stats.iter().map(|(x, m, _)| (*x, *m)),
                 BLACK.stroke_width(2),
             ))
@@ -460,7 +504,7 @@ pub fn plot_throughput(
         for (k, (name, points)) in series.iter().enumerate() {
             let c = rgb(color::kind_color(k));
             chart
-                .draw_series(LineSeries::new(points.iter().copied(), c.stroke_width(2)))
+                .draw_series(segments(points.iter().copied(), c.stroke_width(2)))
                 .map_err(err)?
                 .label(name.clone())
                 .legend(move |(x, y)| {
@@ -479,4 +523,51 @@ pub fn plot_throughput(
         root.present().map_err(err)?;
     }
     Ok(Canvas::from_raw(width, height, buffer))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use swarm_core::Boundary;
+
+    /// A vehicle that reverses sharply, again and again, must not draw outside its chart:
+    /// no pixel of its colour in the title band above the charts.
+    #[test]
+    fn sharp_turns_stay_inside_the_chart() {
+        // Nearly reversing turns of many angles, as a vehicle bouncing near a light makes,
+        // and a vehicle at rest repeating its position.
+        let mut path = Vec::new();
+        for k in 0..200u64 {
+            let t = k as f64;
+            let far = DVec2::new(1.0 + 0.7 * (0.37 * t).cos(), 1.0 + 0.7 * (0.37 * t).sin());
+            let near = DVec2::new(1.0 + 0.02 * (1.3 * t).cos(), 1.0 + 0.02 * (1.3 * t).sin());
+            path.push((3 * k, far));
+            path.push((3 * k + 1, near));
+            path.push((3 * k + 2, near));
+        }
+        let paths = vec![(0usize, path)];
+        let input = PlotInput {
+            bounds: WorldBounds {
+                min: DVec2::ZERO,
+                max: DVec2::splat(2.0),
+                boundary: Boundary::SeedJump,
+            },
+            sources: &[],
+            paths: &paths,
+            kind_names: &["2b".to_string()],
+            title: "t",
+        };
+        let canvas = plot_run(&input, 800, 500).unwrap();
+        let ink = color::kind_color(0);
+        let stray = (0..800)
+            .flat_map(|i| (0..28).map(move |j| (i, j)))
+            .filter(|&(i, j)| canvas.pixel(i, j) == ink)
+            .count();
+        let drawn = (0..800)
+            .flat_map(|i| (28..500).map(move |j| (i, j)))
+            .filter(|&(i, j)| canvas.pixel(i, j) == ink)
+            .count();
+        assert!(drawn > 1000, "the path is drawn: {drawn} pixels");
+        assert_eq!(stray, 0, "{stray} pixels of the path above the charts");
+    }
 }
