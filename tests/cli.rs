@@ -345,36 +345,34 @@ fn read_npy(path: &std::path::Path) -> (Vec<usize>, Vec<f64>) {
 fn npy_trajectories_and_recorded_subsets_hold_the_same_numbers() {
     let dir = TempDir::new("npy");
     let path = scenario("swarm_1k.ron");
+    let run = |out: &std::path::Path, extra: &[&str]| {
+        let mut args = vec![
+            "run",
+            path.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            "25",
+            "--record-every",
+            "10",
+            "--no-frames",
+            "-q",
+        ];
+        args.extend(extra);
+        swarm_ok(args);
+    };
     let csv_dir = dir.join("csv");
-    swarm_ok([
-        "run",
-        path.to_str().unwrap(),
-        "--out",
-        csv_dir.to_str().unwrap(),
-        "--steps",
-        "25",
-        "--record-every",
-        "10",
-        "--no-frames",
-        "-q",
-    ]);
+    run(&csv_dir, &[]);
     let npy_dir = dir.join("npy");
-    swarm_ok([
-        "run",
-        path.to_str().unwrap(),
-        "--out",
-        npy_dir.to_str().unwrap(),
-        "--steps",
-        "25",
-        "--record-every",
-        "10",
-        "--no-frames",
-        "--trajectory-format",
-        "npy",
-        "--record-ids",
-        "3,7,100-102,7",
-        "-q",
-    ]);
+    run(
+        &npy_dir,
+        &[
+            "--trajectory-format",
+            "npy",
+            "--record-ids",
+            "3,7,100-102,7",
+        ],
+    );
     assert!(!npy_dir.join("trajectory.csv").exists());
     let (shape, values) = read_npy(&npy_dir.join("trajectory.npy"));
     // Steps 0, 10, 20 and 25; five distinct vehicles; step, id, x, y, theta.

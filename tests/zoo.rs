@@ -197,13 +197,8 @@ fn kind_4b_decides_by_its_threshold() {
         "only {stayed} of 100 vehicles 4b above the threshold stayed by the light"
     );
     // Well below it, it ignores the light and keeps its heading.
-    let far = run_group(
-        raw,
-        100,
-        6,
-        Some((DVec2::new(0.0, 0.0), DVec2::new(0.15, 0.15))),
-        40,
-    );
+    let far_corner = Some((DVec2::new(0.0, 0.0), DVec2::new(0.15, 0.15)));
+    let far = run_group(raw, 100, 6, far_corner, 40);
     let ignoring = (0..100)
         .filter(|&id| (far[40][id].heading - far[0][id].heading).abs() < 1e-3)
         .count();
@@ -214,13 +209,7 @@ fn kind_4b_decides_by_its_threshold() {
     // A 2b in the same place does not ignore it.
     let mut aggressive = load("kind_2b.ron");
     aggressive.vehicles[0].kind = "2b".into();
-    let far = run_group(
-        aggressive,
-        100,
-        6,
-        Some((DVec2::new(0.0, 0.0), DVec2::new(0.15, 0.15))),
-        40,
-    );
+    let far = run_group(aggressive, 100, 6, far_corner, 40);
     let turned = (0..100)
         .filter(|&id| (far[40][id].heading - far[0][id].heading).abs() > 1e-2)
         .count();

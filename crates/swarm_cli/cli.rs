@@ -207,25 +207,7 @@ pub struct SweepArgs {
 #[derive(Debug, Subcommand, Clone)]
 pub enum SweepAction {
     /// Gather every run's metrics into DIR/summary.csv and plot one against a parameter.
-    Collect {
-        /// The sweep directory.
-        dir: PathBuf,
-        /// The metric to plot: final_distance, mean_distance, mean_speed or time_near.
-        #[arg(long, default_value = "mean_distance")]
-        metric: String,
-        /// The parameter on the x axis [default: the first].
-        #[arg(long)]
-        param: Option<String>,
-        /// Distance to a source that counts as near, for time_near.
-        #[arg(long, default_value_t = 0.1)]
-        near: f64,
-        /// The CSV to write [default: DIR/summary.csv].
-        #[arg(short, long)]
-        output: Option<PathBuf>,
-        /// The plot to write [default: DIR/summary.png].
-        #[arg(long)]
-        plot: Option<PathBuf>,
-    },
+    Collect(crate::sweep::CollectOptions),
 }
 
 /// The largest frame side in pixels.
@@ -281,24 +263,7 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             size,
         } => crate::plot::plot(&run_dir, output.as_deref(), size, verbosity),
         Command::Sweep(args) => match args.action {
-            Some(SweepAction::Collect {
-                dir,
-                metric,
-                param,
-                near,
-                output,
-                plot,
-            }) => {
-                let opts = crate::sweep::CollectOptions {
-                    dir,
-                    metric,
-                    param,
-                    near,
-                    output,
-                    plot,
-                };
-                crate::sweep::collect(&opts, verbosity)
-            }
+            Some(SweepAction::Collect(opts)) => crate::sweep::collect(&opts, verbosity),
             None => {
                 let (Some(sweep), Some(out)) = (args.sweep, args.out) else {
                     anyhow::bail!("swarm sweep needs a sweep file and --out DIR");

@@ -578,19 +578,24 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
 }
 
 /// Options of `swarm sweep collect`.
-#[derive(Debug, Clone)]
+#[derive(Debug, Clone, clap::Args)]
 pub struct CollectOptions {
     /// The sweep directory.
     pub dir: PathBuf,
-    /// The metric to plot.
+    /// The metric to plot: final_distance, mean_distance, mean_speed or time_near.
+    #[arg(long, default_value = "mean_distance")]
     pub metric: String,
-    /// The parameter on the plot's x axis (default: the first).
+    /// The parameter on the x axis [default: the first].
+    #[arg(long)]
     pub param: Option<String>,
-    /// The distance below which an agent counts as near a source.
+    /// Distance to a source that counts as near, for time_near.
+    #[arg(long, default_value_t = 0.1)]
     pub near: f64,
     /// The CSV to write [default: DIR/summary.csv].
+    #[arg(short, long)]
     pub output: Option<PathBuf>,
     /// The plot to write [default: DIR/summary.png].
+    #[arg(long)]
     pub plot: Option<PathBuf>,
 }
 

@@ -222,11 +222,7 @@ mod tests {
 
     #[test]
     fn distances_are_to_the_sources_shining_then_where_they_are_then() {
-        let bounds = crate::WorldBounds {
-            min: DVec2::ZERO,
-            max: DVec2::splat(2.0),
-            boundary: crate::Boundary::Torus,
-        };
+        let bounds = crate::testing::world(crate::Boundary::Torus);
         let mut moving = Source::light(
             DVec2::new(0.5, 1.0),
             1.0,

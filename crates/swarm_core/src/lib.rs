@@ -62,6 +62,15 @@ pub use wrap::{Boundary, apply_boundary, wrap_positions};
 /// Helpers for the unit tests.
 #[cfg(test)]
 pub(crate) mod testing {
+    /// The 2 × 2 world of the seed with edge rule `boundary`.
+    pub fn world(boundary: crate::Boundary) -> crate::WorldBounds {
+        crate::WorldBounds {
+            min: glam::DVec2::ZERO,
+            max: glam::DVec2::splat(2.0),
+            boundary,
+        }
+    }
+
     /// Uniform numbers in [0, 1) from a xorshift stream seeded with `seed` (non-zero): fixed
     /// inputs for tests, without a dependency.
     pub fn uniform(mut seed: u64) -> impl FnMut() -> f64 {

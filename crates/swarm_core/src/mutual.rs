@@ -757,13 +757,7 @@ impl MutualField {
 mod tests {
     use super::*;
 
-    fn bounds(boundary: Boundary) -> WorldBounds {
-        WorldBounds {
-            min: DVec2::ZERO,
-            max: DVec2::splat(2.0),
-            boundary,
-        }
-    }
+    use crate::testing::world as bounds;
 
     #[test]
     fn one_emitter_on_the_grid_matches_the_kernel() {

@@ -121,13 +121,7 @@ mod tests {
     use super::*;
     use glam::DVec2;
 
-    fn bounds(boundary: Boundary) -> WorldBounds {
-        WorldBounds {
-            min: DVec2::ZERO,
-            max: DVec2::splat(2.0),
-            boundary,
-        }
-    }
+    use crate::testing::world as bounds;
 
     fn pose(x: f64, y: f64) -> Pose {
         Pose {

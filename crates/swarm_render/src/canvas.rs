@@ -409,6 +409,14 @@ impl Mask {
 mod tests {
     use super::*;
 
+    /// How much black ink a white canvas holds, in pixels' worth.
+    fn ink(c: &Canvas) -> f64 {
+        c.as_raw()
+            .chunks(3)
+            .map(|p| 1.0 - f64::from(p[0]) / 255.0)
+            .sum()
+    }
+
     #[test]
     fn a_filled_circle_covers_its_area() {
         let mut c = Canvas::filled(40, 40, Rgb([255, 255, 255]));
@@ -419,11 +427,7 @@ mod tests {
             Rgb([0, 0, 0]),
             1.0,
         );
-        let ink: f64 = c
-            .as_raw()
-            .chunks(3)
-            .map(|p| 1.0 - f64::from(p[0]) / 255.0)
-            .sum();
+        let ink = ink(&c);
         let area = std::f64::consts::PI * 100.0;
         assert!((ink - area).abs() < 0.01 * area, "{ink} vs {area}");
         assert_eq!(c.pixel(20, 20), Rgb([0, 0, 0]));
@@ -521,11 +525,7 @@ mod tests {
             Rgb([0, 0, 0]),
             1.0,
         );
-        let ink: f64 = c
-            .as_raw()
-            .chunks(3)
-            .map(|p| 1.0 - f64::from(p[0]) / 255.0)
-            .sum();
+        let ink = ink(&c);
         assert!((ink - 200.0).abs() < 4.0, "{ink}");
     }
 }

@@ -57,6 +57,26 @@ fn err<E: std::fmt::Display>(e: E) -> PlotError {
     PlotError::Draw(e.to_string())
 }
 
+/// The legend key of a line series: a short stroke in `style`.
+fn line_key(style: ShapeStyle) -> impl Fn((i32, i32)) -> PathElement<(i32, i32)> {
+    move |(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], style)
+}
+
+/// Draws the legend of `chart`'s labelled series, boxed over the data.
+fn draw_legend<'a, DB: DrawingBackend + 'a, CT: CoordTranslate>(
+    chart: &mut ChartContext<'a, DB, CT>,
+) -> Result<(), PlotError>
+where
+    DB::ErrorType: 'static,
+{
+    chart
+        .configure_series_labels()
+        .background_style(WHITE.mix(0.85))
+        .border_style(BLACK)
+        .draw()
+        .map_err(err)
+}
+
 /// A polyline as separate two-point segments. A `LineSeries` wider than one pixel joins its
 /// segments with miters that plotters does not clip, and at sharp turns (a vehicle reversing)
 /// they shoot far outside the chart (plotters issue #549); separate segments have no joins.
@@ -183,9 +203,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 {
                     *seen = true;
                     let name = input.kind_names.get(*kind).cloned().unwrap_or_default();
-                    series.label(name).legend(move |(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                    });
+                    series.label(name).legend(line_key(c.stroke_width(2)));
                 }
             }
             if let Some((_, p)) = path.first() {
@@ -224,12 +242,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 .draw_series(std::iter::once(Circle::new((end.x, end.y), 6, style)))
                 .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart)?;
 
         // x(t) and y(t).
         let (lo, hi) = (min.x.min(min.y), max.x.max(max.y));
@@ -255,25 +268,16 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 .draw_series(segments(xs, c.stroke_width(2)))
                 .map_err(err)?;
             if n == 0 {
-                sx.label("x").legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
+                sx.label("x").legend(line_key(c.stroke_width(2)));
             }
             let sy = coords
                 .draw_series(DashedLineSeries::new(ys, 6, 4, c.stroke_width(2)))
                 .map_err(err)?;
             if n == 0 {
-                sy.label("y (dashed)").legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(1))
-                });
+                sy.label("y (dashed)").legend(line_key(c.stroke_width(1)));
             }
         }
-        coords
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut coords)?;
 
         // Distance to the nearest source.
         if !input.sources.is_empty() {
@@ -320,14 +324,8 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 dist.draw_series(segments(mean, BLACK.stroke_width(3)))
                     .map_err(err)?
                     .label("mean over all agents")
-                    .legend(|(x, y)| {
-                        PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(3))
-                    });
-                dist.configure_series_labels()
-                    .background_style(WHITE.mix(0.85))
-                    .border_style(BLACK)
-                    .draw()
-                    .map_err(err)?;
+                    .legend(line_key(BLACK.stroke_width(3)));
+                draw_legend(&mut dist)?;
             }
         }
         root.present().map_err(err)?;
@@ -446,13 +444,8 @@ pub fn plot_metric(
             ))
             .map_err(err)?
             .label("mean ± 1 sd over replicates")
-            .legend(|(x, y)| PathElement::new(vec![(x, y), (x + 18, y)], BLACK.stroke_width(2)));
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+            .legend(line_key(BLACK.stroke_width(2)));
+        draw_legend(&mut chart)?;
         root.present().map_err(err)?;
     }
     Ok(Canvas::from_raw(width, height, buffer))
@@ -507,19 +500,12 @@ pub fn plot_throughput(
                 .draw_series(segments(points.iter().copied(), c.stroke_width(2)))
                 .map_err(err)?
                 .label(name.clone())
-                .legend(move |(x, y)| {
-                    PathElement::new(vec![(x, y), (x + 18, y)], c.stroke_width(2))
-                });
+                .legend(line_key(c.stroke_width(2)));
             chart
                 .draw_series(points.iter().map(|p| Circle::new(*p, 4, c.filled())))
                 .map_err(err)?;
         }
-        chart
-            .configure_series_labels()
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK)
-            .draw()
-            .map_err(err)?;
+        draw_legend(&mut chart)?;
         root.present().map_err(err)?;
     }
     Ok(Canvas::from_raw(width, height, buffer))
