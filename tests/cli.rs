@@ -62,7 +62,8 @@ fn every_scenario_is_byte_identical_with_one_and_two_threads() {
 
 #[test]
 fn large_swarm_uses_the_parallel_path_and_still_matches_serial() {
-    // 10,000 vehicles are above the parallel threshold, so 2 threads really split the work.
+    // 40,000 vehicles are above the parallel threshold, so 2 threads really split the work.
+    const { assert!(40_000 >= swarm_core::PARALLEL_THRESHOLD) };
     let dir = TempDir::new("par");
     let mut outputs = Vec::new();
     for threads in ["1", "2"] {
@@ -80,9 +81,9 @@ fn large_swarm_uses_the_parallel_path_and_still_matches_serial() {
             "20",
             "-q",
             "--set",
-            "vehicles[0].count=6000",
+            "vehicles[0].count=24000",
             "--set",
-            "vehicles[1].count=4000",
+            "vehicles[1].count=16000",
         ]);
         outputs.push(fs::read(out.join("trajectory.csv")).unwrap());
     }

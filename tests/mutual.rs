@@ -1,6 +1,6 @@
 //! Swarms that sense themselves: the grid method against the exact sum.
 
-use swarm_core::{Engine, Pose, Precision, SensorReadings, SimdPath, Simulation};
+use swarm_core::{MAX_SENSORS, Parallelism, Pose, Precision, Simulation};
 
 /// `n` light-carrying 2b vehicles at random on the 2 × 2 torus, sensed by `method`, with
 /// sensor gain `gain` (the kind's own when `None`).
@@ -20,8 +20,8 @@ fn carriers(n: u64, method: &str, precision: &str, gain: Option<f64>) -> swarm_s
 fn readings(n: u64, method: &str) -> Vec<[f64; 2]> {
     let s = carriers(n, method, "F64", None);
     let mut sim = Simulation::new(s.config.clone(), s.initial_state());
-    assert_eq!(sim.engine(), Engine::Packed(Precision::F64));
-    sim.readings().iter().map(|r| [r.0[0], r.0[1]]).collect()
+    assert_eq!(sim.precision(), Precision::F64);
+    sim.readings().iter().map(|r| [r[0], r[1]]).collect()
 }
 
 /// The grid against the exact sum at `n` vehicles.
@@ -104,16 +104,48 @@ fn a_vehicle_does_not_sense_its_own_source() {
     assert!(r[0].iter().all(|v| *v == 0.0), "{:?}", r[0]);
     let r = readings(1, "Grid");
     assert!(r[0].iter().all(|v| v.abs() < 2e-3 * 7.8), "{:?}", r[0]);
-    // Two far apart read each other's tail only.
-    let r = readings(2, "Exact");
-    assert!(r.iter().flatten().all(|v| *v >= 0.0));
+    // Two placed 0.15 apart, facing each other, read exactly each other's light: each sensor
+    // of gain 10 at r·(cos π/4, ±sin π/4) in the body frame reads 10·exp(−100 d²) of the other
+    // vehicle, and nothing of its own.
+    let text = r#"(steps: 1, seed: 0,
+        world: (min: (x: 0.0, y: 0.0), max: (x: 2.0, y: 2.0), boundary: Torus),
+        sources: [],
+        vehicles: [
+            (kind: "2b", pose: (x: 0.85, y: 1.0, theta: 0.0), carries: (amplitude: 1.0, field: Gaussian(sigma: 100.0))),
+            (kind: "2b", pose: (x: 1.0, y: 1.0, theta: 3.141592653589793), carries: (amplitude: 1.0, field: Gaussian(sigma: 100.0))),
+        ],
+        mutual: (method: Exact))"#;
+    let s = crate::util::scenario_from_text("pair.ron", text);
+    let got = Simulation::new(s.config.clone(), s.initial_state()).readings();
+    let q = 0.05 * std::f64::consts::FRAC_PI_4.cos();
+    for (k, side) in [(0, 1.0), (1, -1.0)] {
+        let at = glam::DVec2::new(0.85 + q, 1.0 + side * q);
+        let expected = 10.0 * (-100.0 * at.distance_squared(glam::DVec2::new(1.0, 1.0))).exp();
+        assert!(expected > 0.1, "{expected}");
+        assert!(
+            (got[0][k] - expected).abs() <= 1e-12 * expected,
+            "sensor {k}: {} against {expected}",
+            got[0][k]
+        );
+    }
+    // The second, its mirror image, reads the same.
+    for k in 0..2 {
+        assert!(
+            (got[1][k] - got[0][k]).abs() <= 1e-12 * got[0][k],
+            "{got:?}"
+        );
+    }
 }
 
-/// The same comparison at 100,000 vehicles, where the exact sum takes about four minutes:
-/// `cargo test --release --test tests mutual::report -- --ignored --nocapture`.
+/// The same comparison at 100,000 vehicles, where the exact sum takes about four minutes in
+/// a release build: set `SWARM_HEAVY_TESTS=1` and run
+/// `cargo test --release --test tests mutual::the_grid -- --nocapture`.
 #[test]
-#[ignore = "the exact sum at 100,000 vehicles takes about four minutes"]
-fn report_the_grid_error_at_a_hundred_thousand_vehicles() {
+fn the_grid_meets_its_error_bound_at_a_hundred_thousand_vehicles() {
+    if std::env::var_os("SWARM_HEAVY_TESTS").is_none() {
+        eprintln!("skipped: set SWARM_HEAVY_TESTS=1 to run the exact sum at 100,000 vehicles");
+        return;
+    }
     let Comparison {
         largest,
         worst,
@@ -125,30 +157,14 @@ fn report_the_grid_error_at_a_hundred_thousand_vehicles() {
 
 /// The largest reading of `reference`, and the largest difference of `other` from it, over
 /// both sensors of every vehicle.
-fn largest_and_worst(reference: &[SensorReadings], other: &[SensorReadings]) -> (f64, f64) {
-    let largest = reference.iter().flat_map(|r| r.0).fold(0.0, f64::max);
+fn largest_and_worst(reference: &[[f64; MAX_SENSORS]], other: &[[f64; MAX_SENSORS]]) -> (f64, f64) {
+    let largest = reference.iter().flatten().copied().fold(0.0, f64::max);
     let worst = reference
         .iter()
         .zip(other)
-        .flat_map(|(a, b)| (0..2).map(move |k| (a.0[k] - b.0[k]).abs()))
+        .flat_map(|(a, b)| (0..2).map(move |k| (a[k] - b[k]).abs()))
         .fold(0.0, f64::max);
     (largest, worst)
-}
-
-/// The packed engine senses carried sources as the general systems do: the same readings
-/// to rounding, by the grid (which both build from the same splat) and by the exact sum.
-#[test]
-fn packed_and_general_engines_read_the_same_mutual_field() {
-    for (n, method) in [(6_000, "Grid"), (1_500, "Exact"), (3_000, "Auto")] {
-        let s = carriers(n, method, "F64", None);
-        let mut packed = Simulation::new(s.config.clone(), s.initial_state());
-        let mut general = Simulation::new_general(s.config.clone(), s.initial_state());
-        assert_eq!(packed.engine(), Engine::Packed(Precision::F64));
-        let (largest, worst) = largest_and_worst(&general.readings(), &packed.readings());
-        eprintln!("{n} {method}: packed against general {worst:e} of {largest}");
-        assert!(largest > 10.0, "{largest}");
-        assert!(worst <= 1e-12 * largest, "{n} {method}: {worst:e}");
-    }
 }
 
 /// f32 state with carried sources: readings within the grid's own bound of the exact f64
@@ -158,7 +174,7 @@ fn f32_carriers_stay_within_the_grid_bound() {
     let exact = {
         let s = carriers(10_000, "Exact", "F32", None);
         let mut sim = Simulation::new(s.config.clone(), s.initial_state());
-        assert_eq!(sim.engine(), Engine::Packed(Precision::F32));
+        assert_eq!(sim.precision(), Precision::F32);
         // The exact f64 sum at the f32 state's positions.
         let config = swarm_core::SimConfig {
             precision: Precision::F64,
@@ -174,8 +190,8 @@ fn f32_carriers_stay_within_the_grid_bound() {
     assert!(worst <= 1e-3 * largest, "{worst:e} of {largest}");
 }
 
-/// Carried sources on the packed engine: every SIMD path, the serial and the parallel loops
-/// (8 splat chunks, 20,000 carriers) and a run restored from a snapshot give the same bits.
+/// Carried sources: every SIMD path, the serial and the parallel loops (8 splat chunks,
+/// 20,000 carriers), the split phases and a run restored from a snapshot give the same bits.
 #[test]
 fn mutual_sensing_is_the_same_on_every_path_split_and_resume() {
     let bits = |poses: Vec<Pose>| -> Vec<[u64; 3]> {
@@ -190,19 +206,23 @@ fn mutual_sensing_is_the_same_on_every_path_split_and_resume() {
         reference.run(30);
         let want = bits(reference.poses());
         assert!(want != bits(s.initial_state().agents.iter().map(|a| a.pose).collect()));
-        for path in SimdPath::supported() {
-            for parallel in [false, true] {
+        for path in crate::precision::simd_paths() {
+            for (first, second) in [
+                (Parallelism::Serial, Parallelism::Parallel),
+                (Parallelism::Parallel, Parallelism::Serial),
+            ] {
                 let mut sim = Simulation::new(s.config.clone(), s.initial_state());
-                sim.set_simd_path(path).unwrap();
-                sim.set_parallel(parallel);
+                sim.set_simd_path(path);
+                sim.set_parallelism(first);
                 sim.run(12);
-                let mut sim = Simulation::restore(s.config.clone(), sim.snapshot());
-                sim.set_simd_path(path).unwrap();
-                sim.set_parallel(!parallel);
+                let mut sim = Simulation::new(s.config.clone(), sim.snapshot());
+                sim.set_simd_path(path);
+                sim.set_parallelism(second);
+                sim.split_phases();
                 sim.run(18);
                 assert!(
                     bits(sim.poses()) == want,
-                    "{precision} {path:?} parallel {parallel}"
+                    "{precision} {path:?} {first:?} then {second:?}, split"
                 );
             }
         }

@@ -1,11 +1,15 @@
 //! Integration tests of the `swarm` package.
 //!
-//! Each module is one area; `util` runs the binary in temporary directories.
+//! Each module is one area; `util` runs the binary in temporary directories, and `oracle` is
+//! a plain scalar stepper of the model that the engine is checked against.
 
 mod bad_input;
 mod behaviour;
 mod cli;
+mod engine;
+mod extend;
 mod mutual;
+mod oracle;
 mod precision;
 mod render;
 mod resume;

@@ -117,7 +117,7 @@ pub fn worker(
         }
     };
     if let Some(path) = simd {
-        sim.set_simd_path(path).map_err(anyhow::Error::msg)?;
+        sim.set_simd_path(path);
     }
     sim.run(2);
     let peak = status_bytes("VmHWM:").unwrap_or(0);
@@ -137,11 +137,7 @@ pub fn worker(
         bytes_per_agent: peak.saturating_sub(before) as f64 / agents as f64,
     };
     println!("{}", row.csv());
-    eprintln!(
-        "# engine {} simd {}",
-        sim.engine().name(),
-        sim.simd_path().name()
-    );
+    eprintln!("# simd {}", sim.simd_path().name());
     Ok(ExitCode::SUCCESS)
 }
 
@@ -268,26 +264,7 @@ pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
 
 /// The SIMD path called `name`, if this CPU can run it.
 pub fn parse_simd(name: &str) -> Result<SimdPath> {
-    let supported = || {
-        SimdPath::supported()
-            .iter()
-            .map(|p| p.name())
-            .collect::<Vec<_>>()
-            .join(", ")
-    };
-    let path = SimdPath::from_name(name).with_context(|| {
-        format!(
-            "--simd {name:?}: the paths are baseline, avx2 and avx512 (this CPU: {})",
-            supported()
-        )
-    })?;
-    if !path.is_supported() {
-        bail!(
-            "--simd {name}: this CPU cannot run it (it can run: {})",
-            supported()
-        );
-    }
-    Ok(path)
+    SimdPath::from_name(name).with_context(|| format!("--simd {name:?}"))
 }
 
 fn plot(rows: &[Row], path: &Path) -> Result<()> {

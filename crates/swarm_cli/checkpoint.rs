@@ -19,7 +19,7 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 const MAGIC: &[u8; 8] = b"SWARMCKP";
 
 /// The format version; a checkpoint of another version is refused.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 
 /// The effective settings of a run: everything the original command decided.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -124,7 +124,7 @@ impl Checkpoint {
 mod tests {
     use super::*;
     use glam::DVec2;
-    use swarm_core::{AgentBody, AgentState, KindIndex, Pose};
+    use swarm_core::{AgentBody, KindIndex, Pose};
 
     fn sample() -> Checkpoint {
         let pose = Pose {
@@ -147,10 +147,7 @@ mod tests {
                 trajectory_format: crate::output::TrajectoryFormat::Csv,
                 record_ids: None,
             },
-            state: SimState {
-                step: 5,
-                agents: vec![AgentState::new(AgentBody::Vehicle(KindIndex(0)), pose)],
-            },
+            state: SimState::numbered(5, [(AgentBody::Vehicle(KindIndex(0)), pose)]),
             trajectory_len: 1234,
             frames: None,
             simulate_seconds: 0.5,

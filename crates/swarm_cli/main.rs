@@ -1,5 +1,7 @@
 //! The `swarm` command line: run, validate and inspect Braitenberg swarm scenarios.
 
+#![forbid(unsafe_code)]
+
 mod bench;
 mod bench_model;
 mod checkpoint;

@@ -133,10 +133,7 @@ pub struct Settings {
     pub overrides: Vec<String>,
     /// `f64` or `f32`.
     pub precision: &'static str,
-    /// The engine stepping the vehicles: `general`, `packed-f64` or `packed-f32`.
-    pub engine: &'static str,
-    /// The packed kernels' SIMD path (`baseline`, `avx2`, `avx512`), or `none` on the general
-    /// engine.
+    /// The kernels' SIMD path: `baseline`, `avx2` or `avx512`.
     pub simd: &'static str,
 }
 

@@ -276,7 +276,6 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
             overrides: plan.overrides.clone(),
             precision: scenario.config.precision.name(),
             // Known once the simulation is built, below.
-            engine: "pending",
             simd: "pending",
         },
         agents: scenario.n_agents,
@@ -363,7 +362,8 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
         }
         Some(ck) => {
             drop(initial);
-            let sim = Simulation::restore(scenario.config.clone(), ck.state);
+            let sim = Simulation::try_new(scenario.config.clone(), ck.state)
+                .context("the checkpoint's state does not fit its scenario")?;
             let trajectory = TrajectoryWriter::resume(
                 &trajectory_path,
                 ck.trajectory_len,
@@ -388,13 +388,9 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
     drop(bodies);
     drop(start);
     if let Some(path) = simd {
-        sim.set_simd_path(path).map_err(anyhow::Error::msg)?;
+        sim.set_simd_path(path);
     }
-    manifest.settings.engine = sim.engine().name();
-    manifest.settings.simd = match sim.engine() {
-        swarm_core::Engine::General => "none",
-        swarm_core::Engine::Packed(_) => sim.simd_path().name(),
-    };
+    manifest.settings.simd = sim.simd_path().name();
     manifest.write(out_dir)?;
     let first = sim.step() + 1;
     if verbosity == Verbosity::Verbose {

@@ -1,114 +1,115 @@
 #![allow(missing_docs)] // criterion_group! and criterion_main! generate undocumented functions.
 
-//! Each system of a tick on its own, over 1,000 and 100,000 vehicles, a whole tick, and a
-//! tick of the mutual-sensing case (`scenarios/mutual_100k.ron`): `cargo bench -p swarm_bench`.
+//! Each phase of a tick on its own, whole ticks fused and split, in both precisions, and the
+//! mutual-sensing and noise cases: `cargo bench -p swarm_bench`.
+//!
+//! Designed to test the per-vehicle cost of each system and of the fused kernel; dataset:
+//! random 2a and 2b vehicles under the seed's light on a torus (`swarm_bench::seed_world`),
+//! 1,000 (one task, fixed costs show) and 100,000 (the task pool, bandwidth shows) of them;
+//! each measures one run of the system over every vehicle, parallelism inside the system.
 
-use bevy_ecs::schedule::{IntoScheduleConfigs, Schedule, ScheduleLabel, SingleThreadedExecutor};
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use swarm_bench::{seed_world, vehicle_world};
-use swarm_core::lanes::{SimdPath, with_path};
-use swarm_core::packed::{
-    PackedModel, VehiclePack, drive_pack, integrate_pack, sense_pack, wrap_pack,
-};
-use swarm_core::{Boundary, Precision, Simulation};
+use swarm_bench::vehicle_sim;
+use swarm_core::{Boundary, Precision, SimSystems, Simulation};
 
-#[derive(ScheduleLabel, Clone, Debug, PartialEq, Eq, Hash)]
-struct One;
-
-fn bench_system<M>(
-    c: &mut Criterion,
-    name: &str,
-    system: impl IntoScheduleConfigs<bevy_ecs::system::ScheduleSystem, M> + Clone,
-) {
-    let mut group = c.benchmark_group(name);
-    for n in [1_000u64, 100_000] {
-        let (config, state) = vehicle_world(n, 1, Boundary::Torus, Precision::F64);
-        let mut sim = Simulation::new_general(config, state);
-        sim.run(2);
-        let mut schedule = Schedule::new(One);
-        schedule.set_executor(SingleThreadedExecutor::new());
-        schedule.add_systems(system.clone());
-        group.throughput(Throughput::Elements(n));
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| schedule.run(sim.world_mut()));
-        });
-    }
-    group.finish();
+/// One bench world: a simulation warmed up by two ticks.
+struct World {
+    sim: Simulation,
 }
 
-/// One phase of the packed kernel over every pack, f64, on the detected SIMD path.
-fn bench_phase(
-    c: &mut Criterion,
-    name: &str,
-    phase: impl Fn(&PackedModel<f64>, &mut VehiclePack<f64>) + Copy,
-) {
-    let mut group = c.benchmark_group(name);
-    let path = SimdPath::detect();
-    for n in [1_000u64, 100_000] {
-        let mut sim = seed_world(n);
+impl World {
+    fn new(n_agents: u64, precision: Precision) -> Self {
+        let mut sim = vehicle_sim(n_agents, 1, Boundary::Torus, precision);
         sim.run(2);
-        let world = sim.world_mut();
-        let model = world.resource::<PackedModel<f64>>().clone();
-        let mut packs: Vec<VehiclePack<f64>> = world
-            .query::<&VehiclePack<f64>>()
-            .iter(world)
-            .cloned()
-            .collect();
-        group.throughput(Throughput::Elements(n));
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
-            b.iter(|| {
-                with_path(path, || {
-                    for pack in &mut packs {
-                        phase(&model, pack);
-                    }
-                })
+        World { sim }
+    }
+
+    #[inline(never)]
+    fn run_set(&mut self, set: SimSystems) {
+        self.sim.run_set(set);
+    }
+
+    #[inline(never)]
+    fn tick(&mut self) {
+        self.sim.tick();
+    }
+}
+
+const SIZES: [u64; 2] = [1_000, 100_000];
+
+fn phases(c: &mut Criterion) {
+    for (name, set) in [
+        ("stimuli", SimSystems::Stimuli),
+        ("sense", SimSystems::Sense),
+        ("act", SimSystems::Act),
+        ("integrate", SimSystems::Integrate),
+        ("boundary", SimSystems::Boundary),
+        ("extract", SimSystems::Extract),
+    ] {
+        let mut group = c.benchmark_group(format!("phase/{name}"));
+        for n in SIZES {
+            let mut world = World::new(n, Precision::F64);
+            group.throughput(Throughput::Elements(n));
+            group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+                b.iter(|| world.run_set(set))
             });
-        });
+        }
+        group.finish();
     }
-    group.finish();
 }
 
-fn systems(c: &mut Criterion) {
-    bench_system(c, "general/sense", swarm_core::sense_light);
-    bench_system(c, "general/drive", swarm_core::drive_motors);
-    bench_system(c, "general/integrate", swarm_core::integrate_kinematics);
-    bench_system(c, "general/boundary", swarm_core::wrap_positions);
-    bench_phase(c, "packed/sense", |m, p| {
-        std::hint::black_box(sense_pack(m, p, None));
-    });
-    // Drive from fixed readings, so that only the wiring is timed.
-    bench_phase(c, "packed/drive", |m, p| {
-        let readings = std::hint::black_box([[0.5; 64]; swarm_core::MAX_SENSORS]);
-        std::hint::black_box(drive_pack(m, p.kind, &readings));
-    });
-    bench_phase(c, "packed/integrate", |m, p| {
-        let wheels = [[0.1; 64], [0.2; 64]];
-        integrate_pack(m, p, &wheels);
-    });
-    bench_phase(c, "packed/boundary", wrap_pack);
-    // The mutual-sensing benchmark case: 100,000 vehicles, each carrying exp(-100 d^2),
-    // sensed through the grid.
-    let mut group = c.benchmark_group("mutual/tick");
-    let path =
-        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios/mutual_100k.ron");
-    let (_, scenario) = swarm_scenario::load(&path, &[], swarm_scenario::Limits::default())
-        .expect("scenarios/mutual_100k.ron loads");
-    let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
-    group.throughput(Throughput::Elements(scenario.n_agents));
-    group.bench_function(BenchmarkId::from_parameter(scenario.n_agents), |b| {
-        b.iter(|| sim.tick())
-    });
-    group.finish();
-    let mut group = c.benchmark_group("tick");
-    for n in [1_000u64, 100_000] {
-        let mut sim = seed_world(n);
-        group.throughput(Throughput::Elements(n));
-        group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+fn ticks(c: &mut Criterion) {
+    for (name, precision, split) in [
+        ("tick/f64", Precision::F64, false),
+        ("tick/f32", Precision::F32, false),
+        ("tick_split/f64", Precision::F64, true),
+    ] {
+        let mut group = c.benchmark_group(name);
+        for n in SIZES {
+            let mut world = World::new(n, precision);
+            if split {
+                world.sim.split_phases();
+            }
+            group.throughput(Throughput::Elements(n));
+            group.bench_with_input(BenchmarkId::from_parameter(n), &n, |b, _| {
+                b.iter(|| world.tick())
+            });
+        }
+        group.finish();
+    }
+}
+
+/// The scenario files of the mutual-sensing target (100,000 vehicles, each carrying
+/// exp(−100 d²), read through the grid) and of noise on 100,000 vehicles.
+fn scenarios(c: &mut Criterion) {
+    let root = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenarios");
+    for (name, file, set) in [
+        ("mutual/tick", "mutual_100k.ron", vec![]),
+        (
+            "noise/tick",
+            "swarm_100k.ron",
+            vec!["noise=(sensor: 0.01, motor: 0.01)"],
+        ),
+    ] {
+        let overrides: Vec<swarm_scenario::Override> = set
+            .iter()
+            .map(|s| swarm_scenario::Override::parse(s).expect("a valid override"))
+            .collect();
+        let (_, scenario) = swarm_scenario::load(
+            &root.join(file),
+            &overrides,
+            swarm_scenario::Limits::default(),
+        )
+        .expect("the scenario loads");
+        let mut sim = Simulation::new(scenario.config.clone(), scenario.initial_state());
+        let mut group = c.benchmark_group(name);
+        group.throughput(Throughput::Elements(scenario.n_agents));
+        group.bench_function(BenchmarkId::from_parameter(scenario.n_agents), |b| {
             b.iter(|| sim.tick())
         });
+        group.finish();
     }
-    group.finish();
 }
 
-criterion_group!(benches, systems);
+criterion_group!(benches, phases, ticks, scenarios);
 criterion_main!(benches);

@@ -1,11 +1,13 @@
 //! Worlds for swarm's benchmarks, shared by the criterion benches here and by `swarm bench`:
 //! random 2a and 2b vehicles on the seed's light or among K lights.
 
+#![forbid(unsafe_code)]
+
 use glam::DVec2;
 use rand::RngExt;
 use swarm_core::{
-    AgentBody, AgentState, Boundary, FieldShape, KindIndex, MutualSettings, NoiseSettings, Pose,
-    Precision, SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, WorldBounds,
+    AgentBody, Boundary, FieldShape, KindIndex, MutualSettings, NoiseSettings, Pose, Precision,
+    SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, WorldBounds,
 };
 use swarm_scenario::{KindPreset, agent_rng, preset};
 
@@ -53,13 +55,13 @@ pub fn vehicle_config(sources: u32, boundary: Boundary, precision: Precision) ->
 
 /// Vehicle `id` of the bench worlds: kind 2a for even ids, 2b for odd, at a random pose
 /// drawn from its own stream.
-pub fn vehicle(id: u64) -> AgentState {
+pub fn vehicle(id: u64) -> (AgentBody, Pose) {
     let mut r = agent_rng(1, id);
     let pose = Pose {
         position: DVec2::new(r.random::<f64>() * 2.0, r.random::<f64>() * 2.0),
         heading: r.random::<f64>() * std::f64::consts::TAU,
     };
-    AgentState::new(AgentBody::Vehicle(KindIndex((id % 2) as u16)), pose)
+    (AgentBody::Vehicle(KindIndex((id % 2) as u16)), pose)
 }
 
 /// `agents` vehicles ([`vehicle`]) in [`vehicle_config`]'s world, as data.
@@ -70,8 +72,7 @@ pub fn vehicle_world(
     precision: Precision,
 ) -> (SimConfig, SimState) {
     let config = vehicle_config(sources, boundary, precision);
-    let agents = (0..agents).map(vehicle).collect();
-    (config, SimState { step: 0, agents })
+    (config, SimState::numbered(0, (0..agents).map(vehicle)))
 }
 
 /// [`vehicle_world`], built without holding the agents in a `Vec`.
@@ -82,7 +83,7 @@ pub fn vehicle_sim(
     precision: Precision,
 ) -> Simulation {
     let config = vehicle_config(sources, boundary, precision);
-    Simulation::from_fn(config, 0, agents as usize, |i| vehicle(i as u64))
+    Simulation::from_fn(config, agents as usize, |i| vehicle(i as u64))
 }
 
 /// [`vehicle_world`] with the seed's light on a torus (so no vehicle leaves however long a

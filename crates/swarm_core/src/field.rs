@@ -1,7 +1,16 @@
 //! Stimulus sources and the field they make.
+//!
+//! [`Source`] is a source as a scenario describes it, plain data; the simulation holds each
+//! one as an entity ([`crate::SourceId`], [`crate::SourceField`], [`Modality`], [`Motion`],
+//! [`crate::ActiveWindow`]). The field's arithmetic, a source's value and gradient at a squared
+//! distance, is written once here ([`Shape`]) and used by the sensing kernels lane by lane, by
+//! point agents, and by the renderer's picture of the field alike.
 
+use bevy_ecs::component::Component;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
+
+use crate::lanes::Real;
 
 /// The shape of one source's field as a function of the distance `d` to it.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -20,7 +29,7 @@ pub enum FieldShape {
 }
 
 /// What a stimulus is; each sensor responds to one modality only.
-#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+#[derive(Component, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Modality {
     /// Light, the seed's stimulus.
     #[default]
@@ -33,8 +42,29 @@ pub enum Modality {
     Sound,
 }
 
+impl Modality {
+    /// Every modality, in [`Modality::index`] order.
+    pub const ALL: [Modality; 4] = [
+        Modality::Light,
+        Modality::Heat,
+        Modality::Odour,
+        Modality::Sound,
+    ];
+
+    /// The modality's place in [`Modality::ALL`].
+    #[inline]
+    pub fn index(self) -> usize {
+        match self {
+            Modality::Light => 0,
+            Modality::Heat => 1,
+            Modality::Odour => 2,
+            Modality::Sound => 3,
+        }
+    }
+}
+
 /// How a source moves; its position at step `t` is a pure function of `t`.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[derive(Component, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub enum Motion {
     /// It stays where it is.
@@ -113,22 +143,22 @@ impl Source {
     /// Where it is at step `step` in `bounds`: [`Source::position_at`], brought back into a
     /// torus world as vehicles are.
     pub fn world_position_at(&self, step: u64, bounds: &crate::WorldBounds) -> DVec2 {
-        let mut pose = crate::Pose {
-            position: self.position_at(step),
-            heading: 0.0,
-        };
-        if bounds.boundary == crate::Boundary::Torus {
-            crate::wrap::apply_boundary(bounds, &mut pose);
-        }
-        pose.position
+        bounds.wrap_point(self.position_at(step))
     }
 
     /// Its position at step `step`.
     pub fn position_at(&self, step: u64) -> DVec2 {
+        self.motion.position_at(self.position, step)
+    }
+}
+
+impl Motion {
+    /// The position at step `step` of a source that starts at `start`.
+    pub fn position_at(&self, start: DVec2, step: u64) -> DVec2 {
         let t = step as f64;
-        match &self.motion {
-            Motion::Static => self.position,
-            Motion::Linear { velocity } => self.position + *velocity * t,
+        match self {
+            Motion::Static => start,
+            Motion::Linear { velocity } => start + *velocity * t,
             Motion::Orbit {
                 centre,
                 radius,
@@ -144,15 +174,15 @@ impl Source {
                 looped,
             } => {
                 let mut path = Vec::with_capacity(points.len() + 2);
-                path.push(self.position);
+                path.push(start);
                 path.extend_from_slice(points);
                 if *looped {
-                    path.push(self.position);
+                    path.push(start);
                 }
                 let lengths: Vec<f64> = path.windows(2).map(|w| w[0].distance(w[1])).collect();
                 let total: f64 = lengths.iter().sum();
                 if total <= 0.0 || *speed <= 0.0 {
-                    return self.position;
+                    return start;
                 }
                 let mut travelled = speed * t;
                 if *looped {
@@ -170,35 +200,94 @@ impl Source {
             }
         }
     }
+}
 
-    /// The field value at squared distance `d2` from the source.
-    #[inline]
-    pub fn value_at_d2(&self, d2: f64) -> f64 {
-        match self.shape {
-            // Written as the seed writes it: exp(-sigma*(dx**2 + dy**2)).
-            FieldShape::Gaussian { sigma } => self.amplitude * (-sigma * d2).exp(),
-            FieldShape::InverseSquare { core } => self.amplitude / (1.0 + d2 / (core * core)),
+/// A source's shape and amplitude in the working precision: the field's arithmetic, written
+/// once.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub(crate) enum Shape<F> {
+    /// `amplitude · exp(neg_sigma · d²)`.
+    Gaussian {
+        /// `−sigma`.
+        neg_sigma: F,
+    },
+    /// `amplitude / (1 + d² / core²)`.
+    InverseSquare {
+        /// `core²`.
+        core2: F,
+    },
+}
+
+impl FieldShape {
+    /// The shape in precision `F`.
+    pub(crate) fn in_precision<F: Real>(self) -> Shape<F> {
+        match self {
+            FieldShape::Gaussian { sigma } => Shape::Gaussian {
+                neg_sigma: F::from_f64(-sigma),
+            },
+            FieldShape::InverseSquare { core } => Shape::InverseSquare {
+                core2: F::from_f64(core * core),
+            },
+        }
+    }
+}
+
+impl<F: Real> Shape<F> {
+    /// The field of a source of `amplitude` at squared distance `d2`.
+    #[inline(always)]
+    pub(crate) fn value(self, amplitude: F, d2: F) -> F {
+        match self {
+            Shape::Gaussian { neg_sigma } => gaussian(amplitude, neg_sigma, d2),
+            Shape::InverseSquare { core2 } => inverse_square(amplitude, core2, d2),
         }
     }
 
-    /// The gradient of the field at offset `delta = p - position`.
-    #[inline]
-    pub fn gradient_at(&self, delta: DVec2) -> DVec2 {
-        let d2 = delta.x * delta.x + delta.y * delta.y;
-        match self.shape {
-            FieldShape::Gaussian { sigma } => {
-                // The seed's f = -2*sigma*(x - m)*exp(-sigma*(x - m)**2), component by component.
-                let e = self.amplitude * (-sigma * d2).exp();
-                DVec2::new(-2.0 * sigma * delta.x * e, -2.0 * sigma * delta.y * e)
+    /// The field's gradient at offset `(dx, dy)` from the source.
+    #[inline(always)]
+    pub(crate) fn gradient(self, amplitude: F, dx: F, dy: F) -> (F, F) {
+        let d2 = dx * dx + dy * dy;
+        match self {
+            Shape::Gaussian { neg_sigma } => {
+                // The seed's f = -2*sigma*(x - m)*exp(-sigma*(x - m)**2), per component.
+                let e = gaussian(amplitude, neg_sigma, d2);
+                let k = neg_sigma + neg_sigma;
+                (k * dx * e, k * dy * e)
             }
-            FieldShape::InverseSquare { core } => {
-                let c2 = core * core;
-                let q = 1.0 + d2 / c2;
-                let k = -2.0 * self.amplitude / (c2 * q * q);
-                DVec2::new(k * delta.x, k * delta.y)
+            Shape::InverseSquare { core2 } => {
+                let q = F::ONE + d2 / core2;
+                let k = -(amplitude + amplitude) / (core2 * q * q);
+                (k * dx, k * dy)
             }
         }
     }
+}
+
+/// `amplitude · exp(neg_sigma · d2)`, written as the seed writes it:
+/// `exp(-sigma*(dx**2 + dy**2))`. Lane loops call it once the shape is known, so that the
+/// loop has no branch and vectorises.
+#[inline(always)]
+pub(crate) fn gaussian<F: Real>(amplitude: F, neg_sigma: F, d2: F) -> F {
+    amplitude * F::exp(neg_sigma * d2)
+}
+
+/// `amplitude / (1 + d2 / core2)`.
+#[inline(always)]
+pub(crate) fn inverse_square<F: Real>(amplitude: F, core2: F, d2: F) -> F {
+    amplitude / (F::ONE + d2 / core2)
+}
+
+/// The summed field of all `sources` at `point`, in f64 by the engine's arithmetic: the
+/// picture a renderer draws (sources where scenario order puts them at step 0).
+pub fn field_at(sources: &[Source], bounds: &crate::WorldBounds, point: DVec2) -> f64 {
+    let mut total = 0.0;
+    for src in sources {
+        let d = bounds.offset(src.position, point);
+        total += src
+            .shape
+            .in_precision::<f64>()
+            .value(src.amplitude, d.x * d.x + d.y * d.y);
+    }
+    total
 }
 
 /// The distance from `p` to the nearest of `sources` that shines at `step`, where it is
@@ -286,22 +375,33 @@ mod tests {
     }
 
     #[test]
-    fn gradient_matches_finite_differences() {
+    fn gradient_matches_finite_differences_and_values_match_the_formulas() {
         let shapes = [
             FieldShape::Gaussian { sigma: 0.7 },
             FieldShape::InverseSquare { core: 0.3 },
         ];
         for shape in shapes {
-            let src = Source::light(DVec2::new(0.2, -0.1), 1.5, shape);
+            let s = shape.in_precision::<f64>();
+            let (a, centre) = (1.5, DVec2::new(0.2, -0.1));
             let p = DVec2::new(0.9, 0.4);
             let h = 1e-6;
-            let f = |q: DVec2| src.value_at_d2((q - src.position).length_squared());
+            let f = |q: DVec2| s.value(a, (q - centre).length_squared());
             let fd = DVec2::new(
                 (f(p + DVec2::X * h) - f(p - DVec2::X * h)) / (2.0 * h),
                 (f(p + DVec2::Y * h) - f(p - DVec2::Y * h)) / (2.0 * h),
             );
-            let g = src.gradient_at(p - src.position);
-            assert!((g - fd).length() < 1e-8, "{shape:?}: {g} vs {fd}");
+            let d = p - centre;
+            let (gx, gy) = s.gradient(a, d.x, d.y);
+            assert!(
+                (DVec2::new(gx, gy) - fd).length() < 1e-8,
+                "{shape:?}: {gx} {gy} vs {fd}"
+            );
+            let d2 = d.length_squared();
+            let formula = match shape {
+                FieldShape::Gaussian { sigma } => a * (-sigma * d2).exp(),
+                FieldShape::InverseSquare { core } => a / (1.0 + d2 / (core * core)),
+            };
+            assert!((f(p) - formula).abs() <= 4e-16 * formula, "{shape:?}");
         }
     }
 }

@@ -1,14 +1,14 @@
 //! Elementary functions over many agents at once, reproducible on every CPU.
 //!
-//! `exp` and `sin_cos` are written once per precision as branch-free element functions
-//! (`Real::exp`, `Real::sin_cos`): IEEE additions, multiplications, comparisons turned into
-//! selects, and bit operations, nothing else. No fused multiply-add, no libm call, no table.
-//! A loop over a pack of lanes calling them is vectorised by the compiler at whatever width
-//! the enabled target features allow, and because every lane performs exactly the same
-//! sequence of correctly rounded operations, the result is bit-identical whichever width
-//! runs. [`SimdPath`] names the widths; the packed engine compiles its kernel once per path
-//! (`#[target_feature]`) and picks one at run time from CPU feature detection, so the binary
-//! runs on any x86-64.
+//! `exp`, `sin_cos` and `ln` are written once per precision as branch-free element functions
+//! (`Real::exp`, `Real::sin_cos`, `Real::ln`): IEEE additions, multiplications, divisions,
+//! square roots, comparisons turned into selects, and bit operations, nothing else. No fused
+//! multiply-add, no libm call, no table. A loop over a chunk of lanes calling them is
+//! vectorised by the compiler at whatever width the enabled target features allow, and
+//! because every lane performs exactly the same sequence of correctly rounded operations, the
+//! result is bit-identical whichever width runs. [`SimdPath`] names the widths; the engine
+//! compiles its kernels once per path (`#[target_feature]`) and picks one at run time from
+//! CPU feature detection, so the binary runs on any x86-64.
 //!
 //! Accuracy (measured against the standard library by the tests of this module):
 //!
@@ -16,20 +16,23 @@
 //! |---|---|---|
 //! | `exp(x)`, x in [-700, 700] | within 2 ulp | within 2 ulp |
 //! | `sin`/`cos`, absolute error | 2.3e-16 | 1.2e-7 |
+//! | `ln(x)`, x in (0, 1] | within 2 ulp | within 2 ulp |
 //!
 //! `exp` saturates: arguments below -708 (f64) or -87 (f32) return a tiny normal number
 //! instead of a subnormal or zero, and arguments above 709 (88) return `exp(709)` (`exp(88)`);
 //! NaN stays NaN. `sin_cos` reduces by π/2 in three parts (Cody and Waite), which is exact for
 //! |x| below [`Real::TRIG_LIMIT`]; larger or non-finite arguments are passed to the standard
-//! library, lane by lane, in every path alike.
+//! library, lane by lane, in every path alike. `ln` is meant for the noise generator's
+//! uniforms, positive normal numbers.
 
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
-use serde::{Deserialize, Serialize};
-
-/// A floating-point type the packed engine can run in: `f64` (the seed-exact default) or
-/// `f32`.
+/// A floating-point type the engine can run in: `f64` (the seed-exact default) or `f32`.
+///
+/// Components that hold state ([`crate::Position`], [`crate::Heading`], …) are generic over
+/// it; a system of your own that reads them is written generic too and added for the
+/// simulation's precision with [`crate::with_precision!`].
 pub trait Real:
     Copy
     + Send
@@ -61,6 +64,9 @@ pub trait Real:
     fn exp(x: Self) -> Self;
     /// `(sin x, cos x)` by the lane algorithm, for |x| <= `TRIG_LIMIT`.
     fn sin_cos_reduced(x: Self) -> (Self, Self);
+    /// `(sin, cos)` of `r + quadrant · π/2` for `r` in [−π/4, π/4]: the polynomials and the
+    /// quadrant's swap and signs, after a reduction done elsewhere.
+    fn sin_cos_quadrant(r: Self, quadrant: u32) -> (Self, Self);
     /// `(sin x, cos x)` from the standard library, for the lanes outside `TRIG_LIMIT`.
     fn sin_cos_std(x: Self) -> (Self, Self);
     /// Absolute value.
@@ -72,6 +78,11 @@ pub trait Real:
     fn round_even(self) -> Self;
     /// Whether the value is finite.
     fn is_finite(self) -> bool;
+    /// The correctly rounded square root (IEEE, so every vector width gives the same bits).
+    fn sqrt(self) -> Self;
+    /// `ln x` by the lane algorithm, for positive normal finite `x` (the uniforms of the
+    /// noise generator); other inputs give unspecified values.
+    fn ln(x: Self) -> Self;
 
     /// `(sin x, cos x)` by the lane algorithm, or the standard library outside `TRIG_LIMIT`.
     #[inline(always)]
@@ -95,7 +106,8 @@ macro_rules! real_impl {
         pio2 = ($p1:expr, $p2:expr, $p3:expr),
         trig_limit = $limit:expr,
         sin_poly = [$($s:expr),*],
-        cos_poly = [$($c:expr),*]
+        cos_poly = [$($c:expr),*],
+        ln_poly = [$($l:expr),*]
     ) => {
         impl Real for $f {
             const ZERO: Self = 0.0;
@@ -137,6 +149,12 @@ macro_rules! real_impl {
                 let t = x * std::f64::consts::FRAC_2_PI as $f + MAGIC;
                 let k = t - MAGIC;
                 let r = ((x - k * $p1) - k * $p2) - k * $p3;
+                let q = t.to_bits().wrapping_sub(MAGIC.to_bits());
+                Self::sin_cos_quadrant(r, q as u32)
+            }
+
+            #[inline(always)]
+            fn sin_cos_quadrant(r: Self, quadrant: u32) -> (Self, Self) {
                 let z = r * r;
                 // sin r = r + r z (s1 + z (s2 + ...)), cos r = 1 - z/2 + z^2 (c2 + z (c3 + ...)).
                 let mut ps: $f = 0.0;
@@ -145,8 +163,8 @@ macro_rules! real_impl {
                 $( pc = pc * z + $c; )*
                 let sin_r = r + r * z * ps;
                 let cos_r = (1.0 - 0.5 * z) + z * z * pc;
-                // The quadrant k mod 4 picks and signs the pair.
-                let q = t.to_bits().wrapping_sub(MAGIC.to_bits());
+                // The quadrant mod 4 picks and signs the pair.
+                let q = <$bits>::from(quadrant);
                 let swap = q & 1 != 0;
                 let (a, b) = if swap { (cos_r, sin_r) } else { (sin_r, cos_r) };
                 const SIGN_SHIFT: u32 = <$bits>::BITS - 2;
@@ -182,6 +200,33 @@ macro_rules! real_impl {
             #[inline(always)]
             fn is_finite(self) -> bool {
                 <$f>::is_finite(self)
+            }
+
+            #[inline(always)]
+            fn sqrt(self) -> Self {
+                <$f>::sqrt(self)
+            }
+
+            #[inline(always)]
+            fn ln(x: Self) -> Self {
+                // x = 2^k m with m in [1, 2), then m halved (and k raised) when m > sqrt 2, so
+                // that m lies in [sqrt(1/2), sqrt 2] and f = m - 1 is exact (Sterbenz).
+                const MANTISSA: $bits = (1 << $mant) - 1;
+                const ONE_BITS: $bits = ($bias as $bits) << $mant;
+                let bits = x.to_bits();
+                let exponent = (bits >> $mant) as i64 - $bias;
+                let m = <$f>::from_bits((bits & MANTISSA) | ONE_BITS);
+                let big = m > std::f64::consts::SQRT_2 as $f;
+                let m = if big { 0.5 * m } else { m };
+                let k = (if big { exponent + 1 } else { exponent }) as $f;
+                // ln m = 2 atanh(s) = 2s + 2s z (1/3 + z/5 + ...), s = f / (2 + f), z = s^2.
+                let f = m - 1.0;
+                let s = f / (2.0 + f);
+                let z = s * s;
+                let mut p: $f = 0.0;
+                $( p = p * z + $l; )*
+                let ln_m = 2.0 * s + 2.0 * s * (z * p);
+                (k * $ln2_hi + ln_m) + k * $ln2_lo
             }
         }
     };
@@ -241,6 +286,20 @@ real_impl!(
         1.0 / 40_320.0,
         -1.0 / 720.0,
         1.0 / 24.0
+    ],
+    // 1/23, 1/21, ..., 1/3 (highest first): truncation below 1e-19 on |s| <= 0.172.
+    ln_poly = [
+        1.0 / 23.0,
+        1.0 / 21.0,
+        1.0 / 19.0,
+        1.0 / 17.0,
+        1.0 / 15.0,
+        1.0 / 13.0,
+        1.0 / 11.0,
+        1.0 / 9.0,
+        1.0 / 7.0,
+        1.0 / 5.0,
+        1.0 / 3.0
     ]
 );
 
@@ -271,7 +330,9 @@ real_impl!(
     // 1/9!, -1/7!, 1/5!, -1/3! (highest first).
     sin_poly = [1.0 / 362_880.0, -1.0 / 5_040.0, 1.0 / 120.0, -1.0 / 6.0],
     // -1/10!, 1/8!, -1/6!, 1/4! (highest first).
-    cos_poly = [-1.0 / 3_628_800.0, 1.0 / 40_320.0, -1.0 / 720.0, 1.0 / 24.0]
+    cos_poly = [-1.0 / 3_628_800.0, 1.0 / 40_320.0, -1.0 / 720.0, 1.0 / 24.0],
+    // 1/11, ..., 1/3 (highest first).
+    ln_poly = [1.0 / 11.0, 1.0 / 9.0, 1.0 / 7.0, 1.0 / 5.0, 1.0 / 3.0]
 );
 
 /// `v[i] = exp(v[i])` for every lane.
@@ -304,11 +365,19 @@ pub fn sin_cos_lanes<F: Real, const N: usize>(x: &[F; N], sin: &mut [F; N], cos:
     }
 }
 
-/// A vector width the packed kernel is compiled for.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Serialize, Deserialize)]
-pub enum SimdPath {
-    /// The baseline of the target: SSE2 on x86-64 (two f64 lanes), whatever the compiler
-    /// targets elsewhere.
+/// A vector width the kernels are compiled for, as a proof that this CPU can run it.
+///
+/// A value can only be made by [`SimdPath::detect`], [`SimdPath::supported`],
+/// [`SimdPath::from_name`] or [`SimdPath::baseline`], each of which checks the CPU's features
+/// first, so no safe code can hand the kernels a width the CPU lacks.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct SimdPath(Width);
+
+/// The widths. `SimdPath`'s field is private to this module, so a path cannot be written
+/// down unchecked anywhere else.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) enum Width {
+    /// The baseline of the target: SSE2 on x86-64 (two f64 lanes).
     Baseline,
     /// AVX2: four f64 or eight f32 lanes.
     Avx2,
@@ -316,32 +385,24 @@ pub enum SimdPath {
     Avx512,
 }
 
-impl SimdPath {
-    /// Every path, narrowest first.
-    pub const ALL: [SimdPath; 3] = [SimdPath::Baseline, SimdPath::Avx2, SimdPath::Avx512];
+impl Width {
+    const ALL: [Width; 3] = [Width::Baseline, Width::Avx2, Width::Avx512];
 
-    /// The name `run.json` records and `--simd` accepts.
-    pub fn name(self) -> &'static str {
+    fn name(self) -> &'static str {
         match self {
-            SimdPath::Baseline => "baseline",
-            SimdPath::Avx2 => "avx2",
-            SimdPath::Avx512 => "avx512",
+            Width::Baseline => "baseline",
+            Width::Avx2 => "avx2",
+            Width::Avx512 => "avx512",
         }
     }
 
-    /// The path called `name`.
-    pub fn from_name(name: &str) -> Option<SimdPath> {
-        SimdPath::ALL.into_iter().find(|p| p.name() == name)
-    }
-
-    /// Whether this CPU can run the path.
-    pub fn is_supported(self) -> bool {
+    fn is_supported(self) -> bool {
         match self {
-            SimdPath::Baseline => true,
+            Width::Baseline => true,
             #[cfg(target_arch = "x86_64")]
-            SimdPath::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
+            Width::Avx2 => std::arch::is_x86_feature_detected!("avx2"),
             #[cfg(target_arch = "x86_64")]
-            SimdPath::Avx512 => {
+            Width::Avx512 => {
                 std::arch::is_x86_feature_detected!("avx512f")
                     && std::arch::is_x86_feature_detected!("avx512dq")
             }
@@ -349,71 +410,139 @@ impl SimdPath {
             _ => false,
         }
     }
+}
+
+/// Why [`SimdPath::from_name`] refused a name.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SimdPathError {
+    /// No path has this name.
+    Unknown(String),
+    /// The path exists but this CPU cannot run it.
+    Unsupported(&'static str),
+}
+
+impl std::fmt::Display for SimdPathError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let runs = SimdPath::supported()
+            .iter()
+            .map(|p| p.name())
+            .collect::<Vec<_>>()
+            .join(", ");
+        match self {
+            SimdPathError::Unknown(name) => write!(
+                f,
+                "unknown SIMD path {name:?}: the paths are {} (this CPU runs {runs})",
+                SimdPath::NAMES.join(", ")
+            ),
+            SimdPathError::Unsupported(name) => {
+                write!(f, "this CPU cannot run the {name} path (it runs {runs})")
+            }
+        }
+    }
+}
+
+impl std::error::Error for SimdPathError {}
+
+impl SimdPath {
+    /// The names of every path, narrowest first, whether or not this CPU runs them.
+    pub const NAMES: [&'static str; 3] = ["baseline", "avx2", "avx512"];
+
+    /// The baseline path, which every CPU of the target runs.
+    pub fn baseline() -> SimdPath {
+        SimdPath(Width::Baseline)
+    }
+
+    /// The name `run.json` records and `--simd` accepts.
+    pub fn name(self) -> &'static str {
+        self.0.name()
+    }
+
+    /// The path called `name`, if it exists and this CPU can run it.
+    pub fn from_name(name: &str) -> Result<SimdPath, SimdPathError> {
+        let width = Width::ALL
+            .into_iter()
+            .find(|w| w.name() == name)
+            .ok_or_else(|| SimdPathError::Unknown(name.to_string()))?;
+        if !width.is_supported() {
+            return Err(SimdPathError::Unsupported(width.name()));
+        }
+        Ok(SimdPath(width))
+    }
 
     /// The paths this CPU can run, narrowest first.
     pub fn supported() -> Vec<SimdPath> {
-        SimdPath::ALL
+        Width::ALL
             .into_iter()
-            .filter(|p| p.is_supported())
+            .filter(|w| w.is_supported())
+            .map(SimdPath)
             .collect()
     }
 
     /// The widest path this CPU can run.
     pub fn detect() -> SimdPath {
-        *SimdPath::supported()
+        SimdPath::supported()
             .last()
-            .expect("the baseline is always supported")
+            .copied()
+            .unwrap_or_else(SimdPath::baseline)
     }
 }
 
-/// Calls `$body` (an expression generic over nothing but using `$F`) compiled for `$path`.
+/// Calls `$body` compiled for the [`SimdPath`] `$path`.
 ///
 /// Each arm is a separate function carrying its own `#[target_feature]`, so the
-/// `#[inline(always)]` element functions inside `$body` are vectorised at that width.
+/// `#[inline(always)]` element functions inside `$body` are vectorised at that width. The
+/// closure carrying `$body` into the arm is itself `#[inline(always)]`: a large closure that
+/// the inliner declined would be compiled without the arm's features, at the baseline width.
 macro_rules! dispatch {
     ($path:expr, || $body:expr) => {{
-        match $path {
+        let path: $crate::lanes::SimdPath = $path;
+        match path.width() {
             #[cfg(target_arch = "x86_64")]
-            $crate::lanes::SimdPath::Avx512 => {
-                $crate::lanes::dispatch_on!(Avx512, "avx512f,avx512dq", $body)
+            $crate::lanes::Width::Avx512 => {
+                $crate::lanes::dispatch_on!(path, "avx512f,avx512dq", $body)
             }
             #[cfg(target_arch = "x86_64")]
-            $crate::lanes::SimdPath::Avx2 => $crate::lanes::dispatch_on!(Avx2, "avx2", $body),
+            $crate::lanes::Width::Avx2 => $crate::lanes::dispatch_on!(path, "avx2", $body),
             _ => $body,
         }
     }};
 }
 
 /// One arm of [`dispatch!`]: `$body` compiled with the target features `$features` (a
-/// literal per function, hence a macro), which SIMD path `$path` needs.
+/// literal per function, hence a macro).
 macro_rules! dispatch_on {
-    ($path:ident, $features:literal, $body:expr) => {{
+    ($path:expr, $features:literal, $body:expr) => {{
         #[target_feature(enable = $features)]
         fn run<R>(f: impl FnOnce() -> R) -> R {
             f()
         }
-        debug_assert!($crate::lanes::SimdPath::$path.is_supported());
-        // SAFETY: a path is only selected when the CPU reports its features
-        // (`SimdPath::detect`, `Simulation::set_simd_path` and `with_path` check).
-        unsafe { run(|| $body) }
+        // A `SimdPath` names a width only after feature detection found it (see its
+        // constructors), so this holds; checking again costs one cached load per call.
+        assert!($path.runs_here(), "a SimdPath was made for another CPU");
+        #[expect(unsafe_code, reason = "calling a #[target_feature] function")]
+        // SAFETY: the CPU has the features of this arm, as the assertion above checks.
+        let out = unsafe {
+            run(
+                #[inline(always)]
+                || $body,
+            )
+        };
+        out
     }};
 }
 pub(crate) use dispatch;
 pub(crate) use dispatch_on;
 
-/// Runs `f` compiled for `path`, so that the `#[inline(always)]` lane functions it calls are
-/// vectorised at that width (for benchmarks of single kernels; the engine dispatches itself).
-///
-/// # Panics
-///
-/// If this CPU cannot run `path`.
-pub fn with_path<R>(path: SimdPath, f: impl FnOnce() -> R) -> R {
-    assert!(
-        path.is_supported(),
-        "this CPU cannot run the {} path",
-        path.name()
-    );
-    dispatch!(path, || f())
+impl SimdPath {
+    /// The arm of [`dispatch!`] this path takes.
+    pub(crate) fn width(self) -> Width {
+        self.0
+    }
+
+    /// Whether this CPU reports the features of this path.
+    pub(crate) fn runs_here(self) -> bool {
+        self.0.is_supported()
+    }
 }
 
 #[cfg(test)]
@@ -489,16 +618,53 @@ mod tests {
         assert!(worst <= 2.4e-7, "worst {worst:e}");
     }
 
+    #[test]
+    fn ln_is_within_two_ulp_of_std_on_the_unit_interval() {
+        let mut worst = (0, 0);
+        for x in points(400_000, 0.0, 1.0).chain(points(1000, 0.0, 1e-300)) {
+            let x = x.max(f64::MIN_POSITIVE);
+            worst.0 = worst.0.max(ulps64(<f64 as Real>::ln(x), x.ln()));
+            let y = (x as f32).max(f32::MIN_POSITIVE);
+            worst.1 = worst.1.max(ulps32(<f32 as Real>::ln(y), y.ln()));
+        }
+        eprintln!("worst {worst:?} ulp");
+        assert!(worst.0 <= 2 && worst.1 <= 2, "worst {worst:?} ulp");
+        assert_eq!(<f64 as Real>::ln(1.0), 0.0);
+        assert_eq!(<f32 as Real>::ln(1.0), 0.0);
+    }
+
+    #[test]
+    fn simd_paths_are_checked_before_they_exist() {
+        assert_eq!(SimdPath::from_name("baseline"), Ok(SimdPath::baseline()));
+        assert_eq!(
+            SimdPath::from_name("sse9"),
+            Err(SimdPathError::Unknown("sse9".into()))
+        );
+        for name in SimdPath::NAMES {
+            match SimdPath::from_name(name) {
+                Ok(path) => assert!(path.runs_here() && SimdPath::supported().contains(&path)),
+                Err(e) => assert_eq!(e, SimdPathError::Unsupported(name)),
+            }
+        }
+        assert!(SimdPath::detect().runs_here());
+    }
+
+    #[inline(always)]
+    fn both<F: Real>(e: &mut [F; 64], s: &mut [F; 64], c: &mut [F; 64]) {
+        sin_cos_lanes(e, s, c);
+        exp_lanes(e);
+        for x in e.iter_mut() {
+            *x = F::ln(*x);
+        }
+    }
+
     /// Every path computes the same bits for the same inputs.
     fn lanes_on<F: Real>(path: SimdPath, xs: &[F]) -> Vec<F> {
         let mut out = Vec::new();
         for chunk in xs.chunks_exact(64) {
             let mut e: [F; 64] = chunk.try_into().unwrap();
             let (mut s, mut c) = ([F::ZERO; 64], [F::ZERO; 64]);
-            dispatch!(path, || {
-                sin_cos_lanes(&e, &mut s, &mut c);
-                exp_lanes(&mut e);
-            });
+            dispatch!(path, || both(&mut e, &mut s, &mut c));
             out.extend(e.into_iter().chain(s).chain(c));
         }
         out
@@ -515,15 +681,13 @@ mod tests {
             )
             .collect();
         let xs32: Vec<f32> = xs64.iter().map(|&x| x as f32).collect();
-        let base64 = lanes_on(SimdPath::Baseline, &xs64);
-        let base32 = lanes_on(SimdPath::Baseline, &xs32);
+        let base64 = lanes_on(SimdPath::baseline(), &xs64);
+        let base32 = lanes_on(SimdPath::baseline(), &xs32);
         // Element by element, the scalar function gives the same bits as any lane loop.
         for (i, chunk) in xs64.chunks_exact(64).enumerate() {
             for (j, &x) in chunk.iter().enumerate() {
-                assert_eq!(
-                    <f64 as Real>::exp(x).to_bits(),
-                    base64[i * 192 + j].to_bits()
-                );
+                let element = <f64 as Real>::ln(<f64 as Real>::exp(x));
+                assert_eq!(element.to_bits(), base64[i * 192 + j].to_bits());
             }
         }
         let supported = SimdPath::supported();

@@ -1,47 +1,61 @@
-//! How per-agent systems spread their work over threads.
+//! How the systems spread their work over threads.
 
 use bevy_ecs::resource::Resource;
 
-/// Below this many agents the per-agent systems run on the calling thread.
-///
-/// Dispatching a batch to the task pool costs more than stepping a few thousand vehicles.
-pub const PARALLEL_THRESHOLD: usize = 4096;
+/// From this many vehicles up, the vehicle phases run on the compute task pool: below it,
+/// dispatching a batch costs more than stepping the vehicles.
+pub const PARALLEL_THRESHOLD: usize = 32_768;
 
-/// Below this many vehicles the packed engine steps its packs on the calling thread: a
-/// packed vehicle costs about a tenth of a general one, so dispatch pays off later.
-pub const PACKED_PARALLEL_THRESHOLD: usize = 32_768;
+/// The same threshold when vehicles sense carried sources, which costs about ten times as
+/// much per vehicle (a scalar read of the field per lane), so dispatch pays off earlier.
+pub const MUTUAL_PARALLEL_THRESHOLD: usize = 4096;
 
-/// Whether per-agent systems run on the compute task pool, chosen once from the agent count.
+/// Whether systems run on the compute task pool.
 ///
-/// The choice never changes results: every per-agent system reads and writes only its own
-/// agent's components and shared read-only resources, so any split gives the same bits.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct Parallelism {
-    /// Run on the task pool.
-    pub enabled: bool,
-    /// Agents per task when enabled.
-    pub batch_size: usize,
+/// The choice never changes results: every per-vehicle phase reads and writes only its own
+/// vehicle's components and shared read-only resources, and the only sums across vehicles
+/// (the carried sources' grid) run in a fixed order of fixed chunks, so any split gives the
+/// same bits.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum Parallelism {
+    /// By the number of vehicles ([`PARALLEL_THRESHOLD`], [`MUTUAL_PARALLEL_THRESHOLD`]).
+    #[default]
+    Auto,
+    /// Always on the calling thread.
+    Serial,
+    /// On the task pool whenever it has more than one thread.
+    Parallel,
 }
 
 impl Parallelism {
-    /// The mode for `n_agents` agents on the general systems.
-    pub fn for_agents(n_agents: usize) -> Self {
-        Parallelism {
-            enabled: n_agents >= PARALLEL_THRESHOLD,
-            batch_size: 2048,
+    /// Whether a system over `n` vehicles runs on the pool; `mutual` when they sense carried
+    /// sources. Never with a pool of one thread: bevy's scopes also run tasks on the calling
+    /// thread, so a one-thread pool would put two threads to work.
+    pub fn enabled_for(self, n: usize, mutual: bool) -> bool {
+        if pool_threads() <= 1 {
+            return false;
         }
-    }
-
-    /// The mode for `n_agents` vehicles on the packed engine.
-    pub fn for_packed(n_agents: usize) -> Self {
-        Parallelism {
-            enabled: n_agents >= PACKED_PARALLEL_THRESHOLD,
-            batch_size: 2048,
+        match self {
+            Parallelism::Auto => {
+                n >= if mutual {
+                    MUTUAL_PARALLEL_THRESHOLD
+                } else {
+                    PARALLEL_THRESHOLD
+                }
+            }
+            Parallelism::Serial => false,
+            Parallelism::Parallel => true,
         }
     }
 }
 
-/// Sizes bevy's compute task pool, which runs `par_iter_mut`, and returns its thread count.
+/// The compute task pool's thread count (1 when there is none yet).
+pub(crate) fn pool_threads() -> usize {
+    bevy_tasks::ComputeTaskPool::try_get().map_or(1, |pool| pool.thread_num())
+}
+
+/// Sizes bevy's compute task pool, which runs the parallel systems, and returns its thread
+/// count.
 ///
 /// The pool is global and can be set once per process; a later call returns the size of the
 /// pool that already exists.
@@ -54,19 +68,3 @@ pub fn init_compute_pool(threads: usize) -> usize {
     });
     pool.thread_num()
 }
-
-/// Runs `$body` for each item of `$query`, serially or on the task pool as `$par` says.
-macro_rules! for_each_agent {
-    ($query:expr, $par:expr, |$item:pat_param| $body:expr) => {{
-        let par: $crate::parallel::Parallelism = $par;
-        if par.enabled {
-            $query
-                .par_iter_mut()
-                .batching_strategy(bevy_ecs::batching::BatchingStrategy::fixed(par.batch_size))
-                .for_each(|$item| $body);
-        } else {
-            $query.iter_mut().for_each(|$item| $body);
-        }
-    }};
-}
-pub(crate) use for_each_agent;

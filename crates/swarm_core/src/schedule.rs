@@ -1,59 +1,226 @@
-//! The tick schedule and its ordered system sets.
+//! The tick's ordered system sets and the schedules built from them.
 
 use bevy_ecs::prelude::*;
-use bevy_ecs::schedule::SingleThreadedExecutor;
+use bevy_ecs::schedule::{ScheduleConfigs, ScheduleLabel, SingleThreadedExecutor};
+use bevy_ecs::system::ScheduleSystem;
 
-use crate::kinematics::{follow_gradient, integrate_kinematics};
-use crate::motors::drive_motors;
-use crate::mutual::rebuild_mutual_field;
-use crate::sensing::{sense_light, update_sources};
-use crate::wrap::wrap_positions;
+use crate::components::MAX_SENSORS;
+use crate::config::SimClock;
+use crate::extract::extract_agents;
+use crate::lanes::Real;
+use crate::model::{Model, refresh_model, update_field};
+use crate::mutual::gather_carriers;
+use crate::phases::{
+    bound_followers, bound_vehicles, drive_wheels, follow_gradient, integrate_vehicles,
+    phases_fused, phases_split, sense_vehicles, step_vehicles,
+};
 
-/// The phases of one tick, in the order they run.
+/// The phases of one tick, in the order they run, and the extraction after it.
 ///
-/// 0. [`SimSystems::Stimuli`]: sources move and switch; carried sources are gathered.
-/// 1. [`SimSystems::Sense`]: sensors read the field from the poses of this tick.
-/// 2. [`SimSystems::Act`]: readings drive the motors through the wiring.
-/// 3. [`SimSystems::Integrate`]: wheel speeds move the bodies; point agents climb the gradient.
-/// 4. [`SimSystems::Wrap`]: the boundary rule brings agents back into the world.
+/// 1. [`SimSystems::Stimuli`]: the model follows changed settings, sources move and switch
+///    into this step's field, and the sources vehicles carry are gathered.
+/// 2. [`SimSystems::Sense`]: every sensor reads the field at this tick's poses into
+///    [`crate::SensorReadings`].
+/// 3. [`SimSystems::Act`]: readings drive the wheels through the wiring into
+///    [`crate::WheelSpeeds`].
+/// 4. [`SimSystems::Integrate`]: wheel speeds move and turn the bodies; point agents climb
+///    the gradient.
+/// 5. [`SimSystems::Boundary`]: the edge rule brings agents back into the world; then the
+///    clock ([`SimClock`]) advances.
+/// 6. [`SimSystems::Extract`]: in its own schedule, run after a tick when outputs are wanted
+///    ([`crate::Simulation::extract`]): copies what renderers and writers read out of the
+///    world, so that they never touch it.
+///
+/// A system added to a set with [`crate::Simulation::add_systems`] runs after the set's own
+/// systems and before the next set: one in `Sense` sees and may change this tick's readings
+/// before `Act` reads them, one in `Act` may set the wheels before `Integrate` moves the
+/// bodies. More sets (neighbour indexing, contacts) will slot into this order.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+#[non_exhaustive]
 pub enum SimSystems {
-    /// The stimuli of this step: [`update_sources`] and [`rebuild_mutual_field`].
+    /// This step's stimuli.
     Stimuli,
-    /// Sensors read the field: [`sense_light`].
+    /// Sensors read the field.
     Sense,
-    /// Motors are driven from the readings: [`drive_motors`].
+    /// Readings drive the wheels.
     Act,
-    /// Poses advance: [`integrate_kinematics`] and [`follow_gradient`].
+    /// Bodies move.
     Integrate,
-    /// The boundary rule runs: [`wrap_positions`].
-    Wrap,
+    /// The edge rule.
+    Boundary,
+    /// Copies for outputs, in the extract schedule.
+    Extract,
 }
 
-/// Builds the schedule of one tick.
+impl SimSystems {
+    /// Whether the set lies between the first vehicle phase and the last, so that a system in
+    /// it needs the phases split.
+    pub(crate) fn splits_phases(self) -> bool {
+        matches!(
+            self,
+            SimSystems::Sense | SimSystems::Act | SimSystems::Integrate
+        )
+    }
+}
+
+/// The core systems of each set; systems added later run after them.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub(crate) struct Core(pub(crate) SimSystems);
+
+/// The clock's set, last in a tick.
+#[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+struct Clock;
+
+/// The label of the tick schedule.
+#[derive(ScheduleLabel, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct TickSchedule;
+
+/// The label of the extract schedule.
+#[derive(ScheduleLabel, Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct ExtractSchedule;
+
+/// Advances the step counter: the last system of a tick.
+fn advance_clock(mut clock: ResMut<SimClock>) {
+    clock.step += 1;
+}
+
+/// Calls `$body` with `$S` a `const usize` equal to `$count` (0 to [`MAX_SENSORS`]).
+macro_rules! with_sensor_count {
+    ($count:expr, $S:ident => $body:expr) => {
+        match $count {
+            0 => {
+                const $S: usize = 0;
+                $body
+            }
+            1 => {
+                const $S: usize = 1;
+                $body
+            }
+            2 => {
+                const $S: usize = 2;
+                $body
+            }
+            3 => {
+                const $S: usize = 3;
+                $body
+            }
+            _ => {
+                const $S: usize = 4;
+                $body
+            }
+        }
+    };
+}
+pub(crate) use with_sensor_count;
+
+const _: () = assert!(MAX_SENSORS == 4, "with_sensor_count! lists 0 to 4 sensors");
+
+fn carriers<F: Real>(model: Res<Model<F>>) -> bool {
+    model.carriers
+}
+
+/// The core systems of [`SimSystems::Stimuli`], in order.
+fn stimuli_systems<F: Real>() -> ScheduleConfigs<ScheduleSystem> {
+    (
+        refresh_model::<F>,
+        update_field::<F>,
+        gather_carriers::<F>.run_if(carriers::<F>),
+    )
+        .chain()
+        .into_configs()
+}
+
+/// The tick schedule of precision `F` for kinds with the sensor counts `sensor_counts`: the
+/// sets in order, the core systems in each, and the clock.
 ///
 /// The systems form a chain, so the schedule runs on the single-threaded executor: the
-/// parallelism lives inside each system, over agents. That also avoids the multi-threaded
+/// parallelism lives inside each system, over vehicles. That also avoids the multi-threaded
 /// executor's fixed cost, which dominates a tick of a small swarm.
-pub fn build_schedule() -> Schedule {
+pub(crate) fn tick_schedule<F: Real>(sensor_counts: &[usize]) -> Schedule {
+    let mut schedule = Schedule::new(TickSchedule);
+    schedule.set_executor(SingleThreadedExecutor::new());
+    use SimSystems::*;
+    schedule.configure_sets((Stimuli, Sense, Act, Integrate, Boundary, Clock).chain());
+    for set in [Stimuli, Sense, Act, Integrate, Boundary] {
+        schedule.configure_sets(Core(set).in_set(set));
+    }
+    schedule.add_systems(stimuli_systems::<F>().in_set(Core(Stimuli)));
+    for &count in sensor_counts {
+        with_sensor_count!(count, S => {
+            schedule.add_systems((
+                (
+                    step_vehicles::<F, S>.run_if(phases_fused),
+                    sense_vehicles::<F, S>.run_if(phases_split),
+                )
+                    .in_set(Core(Sense)),
+                drive_wheels::<F, S>.run_if(phases_split).in_set(Core(Act)),
+            ));
+        });
+    }
+    schedule.add_systems((
+        (
+            integrate_vehicles::<F>.run_if(phases_split),
+            follow_gradient::<F>,
+        )
+            .in_set(Core(Integrate)),
+        (
+            bound_vehicles::<F>.run_if(phases_split),
+            bound_followers::<F>,
+        )
+            .in_set(Core(Boundary)),
+        advance_clock.in_set(Clock),
+    ));
+    schedule
+}
+
+/// The extract schedule of precision `F`.
+pub(crate) fn extract_schedule<F: Real>() -> Schedule {
+    let mut schedule = Schedule::new(ExtractSchedule);
+    schedule.set_executor(SingleThreadedExecutor::new());
+    schedule.configure_sets(Core(SimSystems::Extract).in_set(SimSystems::Extract));
+    schedule.add_systems(extract_agents::<F>.in_set(Core(SimSystems::Extract)));
+    schedule
+}
+
+/// Stimuli and sensing alone, for [`crate::Simulation::readings`]: what the sensors read in
+/// the current state, the readings the next tick acts on.
+pub(crate) fn sense_schedule<F: Real>(sensor_counts: &[usize]) -> Schedule {
     let mut schedule = Schedule::default();
     schedule.set_executor(SingleThreadedExecutor::new());
-    schedule.configure_sets(
-        (
-            SimSystems::Stimuli,
-            SimSystems::Sense,
-            SimSystems::Act,
-            SimSystems::Integrate,
-            SimSystems::Wrap,
-        )
-            .chain(),
-    );
-    schedule.add_systems((
-        (update_sources, rebuild_mutual_field).in_set(SimSystems::Stimuli),
-        sense_light.in_set(SimSystems::Sense),
-        drive_motors.in_set(SimSystems::Act),
-        (integrate_kinematics, follow_gradient).in_set(SimSystems::Integrate),
-        wrap_positions.in_set(SimSystems::Wrap),
-    ));
+    schedule.add_systems(stimuli_systems::<F>().in_set(Core(SimSystems::Stimuli)));
+    for &count in sensor_counts {
+        with_sensor_count!(count, S => {
+            schedule.add_systems(sense_vehicles::<F, S>.after(Core(SimSystems::Stimuli)));
+        });
+    }
+    schedule
+}
+
+/// The core systems of one set alone, split, for [`crate::Simulation::run_set`].
+pub(crate) fn set_schedule<F: Real>(set: SimSystems, sensor_counts: &[usize]) -> Schedule {
+    let mut schedule = Schedule::default();
+    schedule.set_executor(SingleThreadedExecutor::new());
+    match set {
+        SimSystems::Stimuli => {
+            schedule.add_systems(stimuli_systems::<F>());
+        }
+        SimSystems::Sense | SimSystems::Act => {
+            for &count in sensor_counts {
+                with_sensor_count!(count, S => match set {
+                    SimSystems::Sense => schedule.add_systems(sense_vehicles::<F, S>),
+                    _ => schedule.add_systems(drive_wheels::<F, S>),
+                });
+            }
+        }
+        SimSystems::Integrate => {
+            schedule.add_systems((integrate_vehicles::<F>, follow_gradient::<F>));
+        }
+        SimSystems::Boundary => {
+            schedule.add_systems((bound_vehicles::<F>, bound_followers::<F>));
+        }
+        SimSystems::Extract => {
+            schedule.add_systems(extract_agents::<F>);
+        }
+    }
     schedule
 }

@@ -1,19 +1,29 @@
-//! The simulation: a world of agents, its schedule, and its state as plain data.
+//! The simulation: a world of agents, its schedules, and its state as plain data.
 
 use bevy_ecs::prelude::*;
+use bevy_ecs::schedule::IntoScheduleConfigs;
+use bevy_ecs::system::ScheduleSystem;
 use serde::{Deserialize, Serialize};
 
+use crate::bounds::WorldBounds;
 use crate::components::{
-    AgentId, GradientFollower, KindIndex, Pose, SensorReadings, Vehicle, WheelSpeeds,
+    ActiveWindow, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS, Pose,
+    Position, SensorReadings, SourceField, SourceId, WheelSpeeds,
 };
+use crate::config::{
+    NoiseSettings, Precision, SimClock, SimConfig, Sources, VehicleKindError, VehicleKinds,
+};
+use crate::extract::Extracted;
+use crate::field::{Modality, Motion, Source};
 use crate::lanes::{Real, SimdPath};
-use crate::packed::{
-    MutualView, PackIter, PackedModel, Precision, SimdChoice, VehiclePack, gather_packs,
-    sense_pack_on, step_packs,
-};
+use crate::model::{ActiveField, Model, SourceScratch};
+use crate::mutual::MutualField;
 use crate::parallel::Parallelism;
-use crate::resources::{SimClock, Sources, VehicleKinds, WorldBounds};
-use crate::schedule::build_schedule;
+use crate::phases::{KeepSignals, PhaseMode, SimdChoice};
+use crate::schedule::{
+    Core, SimSystems, extract_schedule, sense_schedule, set_schedule, tick_schedule,
+    with_sensor_count,
+};
 
 /// What an agent is.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -24,81 +34,103 @@ pub enum AgentBody {
     Gradient(GradientFollower),
 }
 
-/// One agent's full dynamic state.
+/// One agent's dynamic state, as plain data.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct AgentState {
+    /// Its identifier.
+    pub id: AgentId,
     /// What the agent is.
     pub body: AgentBody,
-    /// Where it is.
+    /// Where it is (exactly, in f64, whatever the working precision).
     pub pose: Pose,
-    /// Its last readings, for vehicles of the general engine; zero otherwise. Readings are
-    /// functions of the pose and the step, recomputed before use: never state to restore.
-    pub readings: SensorReadings,
-    /// Its last wheel speeds, like `readings`.
-    pub wheels: WheelSpeeds,
 }
 
-impl AgentState {
-    /// A fresh agent at `pose`, with nothing sensed yet.
-    pub fn new(body: AgentBody, pose: Pose) -> Self {
-        AgentState {
-            body,
-            pose,
-            readings: SensorReadings::default(),
-            wheels: WheelSpeeds::default(),
-        }
-    }
-}
-
-/// Everything that does not change while the simulation runs.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SimConfig {
-    /// The world rectangle and its edge rule.
-    pub bounds: WorldBounds,
-    /// The stimulus sources.
-    pub sources: Sources,
-    /// The vehicle kinds that [`KindIndex`] points into.
-    pub kinds: VehicleKinds,
-    /// How carried sources are sensed.
-    pub mutual: crate::resources::MutualSettings,
-    /// Sensor and motor noise.
-    pub noise: crate::resources::NoiseSettings,
-    /// The floating-point type of the state; [`Precision::F32`] needs the packed engine.
-    #[serde(default)]
-    pub precision: Precision,
-}
-
-/// Which systems step the vehicles.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum Engine {
-    /// One entity per agent and one system per phase; every feature.
-    General,
-    /// [`crate::packed`]: vehicles in packs, one vectorised pass per tick.
-    Packed(Precision),
-}
-
-impl Engine {
-    /// The name `run.json` records: `general`, `packed-f64` or `packed-f32`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Engine::General => "general",
-            Engine::Packed(Precision::F64) => "packed-f64",
-            Engine::Packed(Precision::F32) => "packed-f32",
-        }
-    }
-}
-
-/// The whole dynamic state of a simulation as plain data: enough, with its [`SimConfig`],
-/// to continue the run bit for bit.
+/// The whole dynamic state of a simulation's own model as plain data: enough, with its
+/// [`SimConfig`], to continue the run bit for bit. Readings and wheel speeds are not in it:
+/// they are recomputed from the poses at the start of every tick. Components that systems of
+/// your own add are not in it either.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimState {
     /// Updates completed.
     pub step: u64,
-    /// Every agent, in id order.
+    /// The id the next spawned agent gets: ids are never reused.
+    pub next_id: u32,
+    /// Every living agent, in id order.
     pub agents: Vec<AgentState>,
 }
 
-/// A running simulation.
+impl SimState {
+    /// The state at step `step` of `agents`, numbered 0, 1, … in order.
+    pub fn numbered(step: u64, agents: impl IntoIterator<Item = (AgentBody, Pose)>) -> Self {
+        let agents: Vec<AgentState> = agents
+            .into_iter()
+            .enumerate()
+            .map(|(i, (body, pose))| AgentState {
+                id: AgentId(i as u32),
+                body,
+                pose,
+            })
+            .collect();
+        SimState {
+            step,
+            next_id: agents.len() as u32,
+            agents,
+        }
+    }
+}
+
+/// The id the next spawned agent gets.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NextAgentId(pub u32);
+
+/// Why a simulation could not be built, or an agent not spawned.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SimBuildError {
+    /// A kind fails [`crate::VehicleParams::check`].
+    Kind {
+        /// The kind's index.
+        kind: usize,
+        /// What is wrong with it.
+        error: VehicleKindError,
+    },
+    /// An agent names a kind that does not exist.
+    NoSuchKind {
+        /// The agent.
+        agent: u32,
+        /// The kind it names.
+        kind: u16,
+        /// How many kinds there are.
+        kinds: usize,
+    },
+    /// Agent ids are not increasing, or reach `next_id`.
+    BadIds {
+        /// The first agent out of order.
+        agent: u32,
+    },
+}
+
+impl std::fmt::Display for SimBuildError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SimBuildError::Kind { kind, error } => write!(f, "kind {kind}: {error}"),
+            SimBuildError::NoSuchKind { agent, kind, kinds } => {
+                write!(
+                    f,
+                    "agent {agent} is of kind {kind} but there are {kinds} kinds"
+                )
+            }
+            SimBuildError::BadIds { agent } => write!(
+                f,
+                "agent ids must increase and stay below next_id; agent {agent} does not"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for SimBuildError {}
+
+/// A running simulation: a bevy [`World`] in which every vehicle, point agent and source is an
+/// entity, and the schedules that step and extract it.
 ///
 /// ```
 /// use swarm_core::prelude::*;
@@ -118,161 +150,186 @@ pub struct SimState {
 ///     precision: Precision::F64,
 /// };
 /// let start = Pose { position: DVec2::splat(0.5), heading: 0.0 };
-/// let agents = vec![AgentState::new(AgentBody::Vehicle(KindIndex(0)), start)];
-/// let mut sim = Simulation::new(config, SimState { step: 0, agents });
+/// let state = SimState::numbered(0, [(AgentBody::Vehicle(KindIndex(0)), start)]);
+/// let mut sim = Simulation::new(config, state);
 /// sim.run(10);
 /// assert_eq!(sim.step(), 10);
+/// assert!(sim.poses()[0].position.distance(start.position) > 0.0);
 /// ```
 pub struct Simulation {
     world: World,
-    schedule: Schedule,
-    n_agents: usize,
-    engine: Engine,
+    tick: Schedule,
+    extract: Schedule,
+    sense: Schedule,
+    precision: Precision,
+    /// The sensor counts of the kinds, for which phase systems exist.
+    sensor_counts: Vec<usize>,
+    /// The schedules of [`Simulation::run_set`], made when first asked for.
+    set_schedules: Vec<(SimSystems, Schedule)>,
 }
 
 impl Simulation {
     /// Builds the world from a configuration and a state.
     ///
-    /// Scenarios that [`crate::packed::unsupported`] accepts run on the packed engine, the
-    /// others on the general systems.
-    ///
     /// # Panics
     ///
-    /// If `config.precision` is [`Precision::F32`] and the scenario needs the general
-    /// engine, which runs in f64 only (scenario validation refuses such scenarios).
+    /// If [`Simulation::try_new`] fails: a kind fails [`crate::VehicleParams::check`], an agent
+    /// names a kind that does not exist, or the ids are not increasing below `next_id`.
+    /// Scenario validation refuses all of these.
     pub fn new(config: SimConfig, state: SimState) -> Self {
-        let agents = &state.agents;
-        Simulation::from_fn(config, state.step, agents.len(), |i| agents[i])
+        Simulation::try_new(config, state).unwrap_or_else(|e| panic!("{e}"))
     }
 
-    /// [`Simulation::new`] for the `n_agents` agents `agent(0)`, `agent(1)`, …, at step
-    /// `step`, without holding them all in a `Vec` first: the packed engine builds its packs
-    /// straight into the ECS table. `agent` is called twice per id and must give the same
-    /// agent both times.
+    /// [`Simulation::new`], or why the configuration and state cannot make one.
+    pub fn try_new(config: SimConfig, state: SimState) -> Result<Self, SimBuildError> {
+        let agents = &state.agents;
+        for (i, a) in agents.iter().enumerate() {
+            let previous = i.checked_sub(1).map(|p| agents[p].id);
+            if previous.is_some_and(|p| p >= a.id) || a.id.0 >= state.next_id {
+                return Err(SimBuildError::BadIds { agent: a.id.0 });
+            }
+        }
+        Simulation::build(config, state.step, state.next_id, agents.len(), |i| {
+            agents[i]
+        })
+    }
+
+    /// [`Simulation::new`] for the `n_agents` agents `agent(0)`, `agent(1)`, …, numbered 0,
+    /// 1, …, at step 0, without holding them all in a `Vec` first: they are built straight
+    /// into the ECS tables, kind by kind. `agent` is called once per id for the count and once
+    /// more per id for each kind present, and must give the same agent every time.
     ///
     /// # Panics
     ///
     /// As [`Simulation::new`].
     pub fn from_fn(
         config: SimConfig,
-        step: u64,
         n_agents: usize,
-        agent: impl Fn(usize) -> AgentState,
+        agent: impl Fn(usize) -> (AgentBody, Pose),
     ) -> Self {
-        Simulation::build(config, step, n_agents, agent, false)
-    }
-
-    /// [`Simulation::new`] on the general systems even where the packed engine could run,
-    /// to compare the engines and to benchmark the general systems.
-    ///
-    /// # Panics
-    ///
-    /// If `config.precision` is [`Precision::F32`].
-    pub fn new_general(config: SimConfig, state: SimState) -> Self {
-        let agents = &state.agents;
-        Simulation::build(config, state.step, agents.len(), |i| agents[i], true)
+        let agent = |i: usize| {
+            let (body, pose) = agent(i);
+            AgentState {
+                id: AgentId(i as u32),
+                body,
+                pose,
+            }
+        };
+        Simulation::build(config, 0, n_agents as u32, n_agents, agent)
+            .unwrap_or_else(|e| panic!("{e}"))
     }
 
     fn build(
         config: SimConfig,
         step: u64,
+        next_id: u32,
         n_agents: usize,
         agent: impl Fn(usize) -> AgentState,
-        force_general: bool,
-    ) -> Self {
+    ) -> Result<Self, SimBuildError> {
+        let kinds = &config.kinds.0;
+        for (k, kind) in kinds.iter().enumerate() {
+            kind.check()
+                .map_err(|error| SimBuildError::Kind { kind: k, error })?;
+        }
+        // Vehicles are spawned kind by kind, so that each kind's vehicles sit in one run of
+        // the table and the kernels see one kind's parameters a chunk at a time.
+        let mut per_kind = vec![0usize; kinds.len()];
+        let mut followers = 0;
+        for i in 0..n_agents {
+            let a = agent(i);
+            match a.body {
+                AgentBody::Vehicle(k) if usize::from(k.0) < kinds.len() => {
+                    per_kind[usize::from(k.0)] += 1
+                }
+                AgentBody::Vehicle(k) => {
+                    return Err(SimBuildError::NoSuchKind {
+                        agent: a.id.0,
+                        kind: k.0,
+                        kinds: kinds.len(),
+                    });
+                }
+                AgentBody::Gradient(_) => followers += 1,
+            }
+        }
         // Parallel systems need the compute pool; one sized to the machine is made if the
         // caller has not sized it already.
         bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
+        let mut sensor_counts: Vec<usize> = kinds.iter().map(|k| k.sensors.len()).collect();
+        sensor_counts.sort_unstable();
+        sensor_counts.dedup();
+        let precision = config.precision;
         let mut world = World::new();
-        let mut per_kind = vec![0usize; config.kinds.0.len()];
-        let mut followers = false;
-        for i in 0..n_agents {
-            match agent(i).body {
-                AgentBody::Vehicle(k) => per_kind[usize::from(k.0)] += 1,
-                AgentBody::Gradient(_) => followers = true,
-            }
-        }
-        let why = match force_general {
-            true => Some("a forced general engine"),
-            false => crate::packed::unsupported(&config, followers),
-        };
-        let engine = match (why, config.precision) {
-            (None, precision) => Engine::Packed(precision),
-            (Some(_), Precision::F64) => Engine::General,
-            (Some(why), Precision::F32) => panic!("precision F32 does not support {why}"),
-        };
         world.insert_resource(config.bounds);
-        world.insert_resource(crate::resources::ActiveSources(config.sources.0.clone()));
-        world.insert_resource(crate::mutual::MutualField::new(config.mutual));
+        world.insert_resource(MutualField::new(config.mutual));
         world.insert_resource(config.noise);
         world.insert_resource(SimClock { step });
-        // A packed vehicle that senses carried sources samples the field scalar per lane and
-        // costs about as much as a general one, so it goes parallel as early.
-        let carriers = config.kinds.0.iter().any(|k| k.carries.is_some());
-        world.insert_resource(match engine {
-            Engine::Packed(_) if !carriers => Parallelism::for_packed(n_agents),
-            _ => Parallelism::for_agents(n_agents),
-        });
+        world.insert_resource(NextAgentId(next_id));
+        world.insert_resource(Parallelism::Auto);
         world.insert_resource(SimdChoice(SimdPath::detect()));
-        world.insert_resource(config.precision);
-        let agents = (0..n_agents).map(agent);
-        let schedule = match engine {
-            Engine::General => {
-                spawn_general(&mut world, agents);
-                build_schedule()
-            }
-            Engine::Packed(Precision::F64) => {
-                spawn_packed::<f64>(&mut world, &config, agents, &per_kind)
-            }
-            Engine::Packed(Precision::F32) => {
-                spawn_packed::<f32>(&mut world, &config, agents, &per_kind)
-            }
-        };
-        world.insert_resource(config.sources);
+        world.insert_resource(precision);
+        world.insert_resource(PhaseMode::Fused);
+        world.insert_resource(KeepSignals(false));
+        world.insert_resource(SourceScratch::default());
+        world.insert_resource(Extracted::default());
+        spawn_sources(&mut world, &config.sources);
+        crate::with_precision!(precision, F => {
+            world.insert_resource(Model::<F>::new(&config.kinds, &config.bounds, &config.noise));
+            world.insert_resource(ActiveField::<F>::default());
+            spawn_agents::<F>(&mut world, &config.kinds, n_agents, &agent, &per_kind, followers);
+        });
         world.insert_resource(config.kinds);
-        Simulation {
+        let (tick, extract, sense) = crate::with_precision!(precision, F => (
+            tick_schedule::<F>(&sensor_counts),
+            extract_schedule::<F>(),
+            sense_schedule::<F>(&sensor_counts),
+        ));
+        Ok(Simulation {
             world,
-            schedule,
-            n_agents,
-            engine,
-        }
+            tick,
+            extract,
+            sense,
+            precision,
+            sensor_counts,
+            set_schedules: Vec::new(),
+        })
     }
 
-    /// The engine stepping this simulation.
-    pub fn engine(&self) -> Engine {
-        self.engine
+    /// The working precision.
+    pub fn precision(&self) -> Precision {
+        self.precision
     }
 
-    /// The SIMD path of the packed engine's kernels (detected from the CPU at start).
+    /// The SIMD path the kernels run on (detected from the CPU at start).
     pub fn simd_path(&self) -> SimdPath {
         self.world.resource::<SimdChoice>().0
     }
 
-    /// Runs the packed kernels on `path` instead of the detected one. Every path gives the
-    /// same bits; this exists to show that, and for benchmarks.
-    ///
-    /// # Errors
-    ///
-    /// If this CPU cannot run `path`.
-    pub fn set_simd_path(&mut self, path: SimdPath) -> Result<(), String> {
-        if !path.is_supported() {
-            return Err(format!(
-                "this CPU cannot run the {} path (it can run: {})",
-                path.name(),
-                SimdPath::supported()
-                    .iter()
-                    .map(|p| p.name())
-                    .collect::<Vec<_>>()
-                    .join(", ")
-            ));
-        }
+    /// Runs the kernels on `path` instead of the detected one. Every path gives the same
+    /// bits; this exists to show that, and for benchmarks.
+    pub fn set_simd_path(&mut self, path: SimdPath) {
         self.world.resource_mut::<SimdChoice>().0 = path;
-        Ok(())
     }
 
-    /// The number of agents.
-    pub fn n_agents(&self) -> usize {
-        self.n_agents
+    /// Overrides whether systems use the task pool (they choose by size otherwise). Results
+    /// are the same either way; this exists for benchmarks and tests.
+    pub fn set_parallelism(&mut self, parallelism: Parallelism) {
+        *self.world.resource_mut::<Parallelism>() = parallelism;
+    }
+
+    /// Whether the four vehicle phases run fused or split.
+    pub fn phase_mode(&self) -> PhaseMode {
+        *self.world.resource::<PhaseMode>()
+    }
+
+    /// Runs the phases split, one system per set, as they run when a system of yours sits
+    /// between them. Results are the same; this exists to show that, and for benchmarks.
+    pub fn split_phases(&mut self) {
+        self.world.insert_resource(PhaseMode::Split);
+    }
+
+    /// The number of living agents.
+    pub fn n_agents(&mut self) -> usize {
+        self.world.query::<&AgentId>().iter(&self.world).len()
     }
 
     /// Updates completed so far.
@@ -280,10 +337,9 @@ impl Simulation {
         self.world.resource::<SimClock>().step
     }
 
-    /// Runs one update.
+    /// Runs one update: the tick schedule, whose last system advances the clock.
     pub fn tick(&mut self) {
-        self.schedule.run(&mut self.world);
-        self.world.resource_mut::<SimClock>().step += 1;
+        self.tick.run(&mut self.world);
     }
 
     /// Runs `n` updates.
@@ -293,206 +349,418 @@ impl Simulation {
         }
     }
 
-    /// Overrides whether per-agent systems use the task pool (they choose by size otherwise).
-    ///
-    /// Results are the same either way; this exists for benchmarks and tests.
-    pub fn set_parallel(&mut self, enabled: bool) {
-        self.world.resource_mut::<Parallelism>().enabled = enabled;
+    /// Runs the simulation's own systems of one set alone, as the split phases run them, on
+    /// the current state, without advancing the clock: for benchmarks and tools that look at
+    /// one phase at a time.
+    pub fn run_set(&mut self, set: SimSystems) {
+        let index = match self.set_schedules.iter().position(|(s, _)| *s == set) {
+            Some(i) => i,
+            None => {
+                let schedule = crate::with_precision!(self.precision, F => {
+                    set_schedule::<F>(set, &self.sensor_counts)
+                });
+                self.set_schedules.push((set, schedule));
+                self.set_schedules.len() - 1
+            }
+        };
+        self.set_schedules[index].1.run(&mut self.world);
     }
 
-    /// The ECS world, for benchmarks and tools that run single systems on it. Changing its
-    /// components or resources outside the schedule voids the invariants the systems keep.
+    /// Adds `systems` to `set`, after the set's own systems and before the next set's.
+    ///
+    /// A system in [`SimSystems::Sense`], [`SimSystems::Act`] or [`SimSystems::Integrate`] sits
+    /// between two vehicle phases, so the phases then run split, one system per set (with the
+    /// same results); systems in [`SimSystems::Extract`] join the extract schedule. A system
+    /// that reads or writes the vehicles' state names the working precision, so write it
+    /// generic over [`Real`] and add it for [`Simulation::precision`] with
+    /// [`crate::with_precision!`].
+    pub fn add_systems<M>(
+        &mut self,
+        set: SimSystems,
+        systems: impl IntoScheduleConfigs<ScheduleSystem, M>,
+    ) -> &mut Self {
+        let systems = systems.in_set(set).after(Core(set));
+        if set == SimSystems::Extract {
+            self.extract.add_systems(systems);
+        } else {
+            self.tick.add_systems(systems);
+        }
+        if set.splits_phases() {
+            self.world.insert_resource(PhaseMode::Split);
+        }
+        self.keep_signals();
+        self
+    }
+
+    /// Writes every tick's [`SensorReadings`] and [`WheelSpeeds`] to their components from now
+    /// on, for reading them between ticks through [`Simulation::world`]. Adding a system does
+    /// this too; without either, nothing can read them, and the fused phases keep them in
+    /// registers instead (the components then hold zeros).
+    pub fn keep_signals(&mut self) {
+        self.world.insert_resource(KeepSignals(true));
+    }
+
+    /// Inserts a clone of `bundle` into each living agent whose id is in `ids` (a group's
+    /// ids, say, or chosen ones); returns how many it reached.
+    pub fn insert<B: Bundle + Clone>(
+        &mut self,
+        ids: impl IntoIterator<Item = AgentId>,
+        bundle: B,
+    ) -> usize {
+        let entities = self.entities_of(ids);
+        for &e in &entities {
+            self.world.entity_mut(e).insert(bundle.clone());
+        }
+        entities.len()
+    }
+
+    /// Spawns an agent between ticks with the next unused id, and returns the id.
+    pub fn spawn(&mut self, body: AgentBody, pose: Pose) -> Result<AgentId, SimBuildError> {
+        spawn_agent(&mut self.world, body, pose).map(|(id, _)| id)
+    }
+
+    /// Despawns the living agents whose ids are in `ids`; returns how many there were. Their
+    /// ids are never given out again.
+    pub fn despawn(&mut self, ids: impl IntoIterator<Item = AgentId>) -> usize {
+        let entities = self.entities_of(ids);
+        for &e in &entities {
+            self.world.despawn(e);
+        }
+        entities.len()
+    }
+
+    /// The entities of the living agents whose ids are in `ids`, in id order.
+    pub fn entities_of(&mut self, ids: impl IntoIterator<Item = AgentId>) -> Vec<Entity> {
+        let mut wanted: Vec<AgentId> = ids.into_iter().collect();
+        wanted.sort_unstable();
+        wanted.dedup();
+        let mut found: Vec<(AgentId, Entity)> = self
+            .world
+            .query::<(Entity, &AgentId)>()
+            .iter(&self.world)
+            .filter(|(_, id)| wanted.binary_search(id).is_ok())
+            .map(|(e, id)| (*id, e))
+            .collect();
+        found.sort_unstable_by_key(|(id, _)| *id);
+        found.into_iter().map(|(_, e)| e).collect()
+    }
+
+    /// The ECS world, read only.
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// The ECS world: its components and resources are the simulation's state and
+    /// configuration, to change between ticks as systems would.
     pub fn world_mut(&mut self) -> &mut World {
         &mut self.world
     }
 
-    /// The fixed configuration.
-    pub fn config(&self) -> SimConfig {
-        SimConfig {
-            bounds: *self.world.resource::<WorldBounds>(),
-            sources: self.world.resource::<Sources>().clone(),
-            kinds: self.world.resource::<VehicleKinds>().clone(),
-            mutual: self.world.resource::<crate::mutual::MutualField>().settings,
-            noise: *self.world.resource::<crate::resources::NoiseSettings>(),
-            precision: *self.world.resource::<Precision>(),
-        }
+    /// Runs the extract schedule on the current state and returns the copy: every agent in
+    /// id order, at [`Extracted::step`].
+    pub fn extract(&mut self) -> &Extracted {
+        self.extract.run(&mut self.world);
+        self.world.resource::<Extracted>()
     }
 
-    /// Writes every agent's pose into `out`, indexed by agent id.
+    /// Writes every living agent's pose into `out`, in id order.
     pub fn poses_into(&mut self, out: &mut Vec<Pose>) {
         out.clear();
-        out.resize(self.n_agents, Pose::default());
-        match self.engine {
-            Engine::General => {
-                let mut query = self.world.query::<(&AgentId, &Pose)>();
-                for (id, pose) in query.iter(&self.world) {
-                    out[id.0 as usize] = *pose;
-                }
-            }
-            Engine::Packed(Precision::F64) => packed_poses::<f64>(&mut self.world, |id, _, p| {
-                out[id as usize] = p;
-            }),
-            Engine::Packed(Precision::F32) => packed_poses::<f32>(&mut self.world, |id, _, p| {
-                out[id as usize] = p;
-            }),
-        }
+        out.extend_from_slice(&self.extract().poses);
     }
 
-    /// Every agent's pose, indexed by agent id.
+    /// Every living agent's pose, in id order.
     pub fn poses(&mut self) -> Vec<Pose> {
-        let mut out = Vec::new();
-        self.poses_into(&mut out);
-        out
+        self.extract().poses.clone()
     }
 
-    /// What every agent's sensors read in the current state, indexed by agent id: the
-    /// readings the next tick acts on (gains applied; zero for gradient followers and for
-    /// sensors a kind does not have). Computing them changes nothing the next tick uses.
-    pub fn readings(&mut self) -> Vec<SensorReadings> {
-        use bevy_ecs::system::RunSystemOnce;
-        let mut out = vec![SensorReadings::default(); self.n_agents];
-        match self.engine {
-            Engine::General => {
-                let world = &mut self.world;
-                let ran = world
-                    .run_system_once(crate::sensing::update_sources)
-                    .and_then(|()| world.run_system_once(crate::mutual::rebuild_mutual_field))
-                    .and_then(|()| world.run_system_once(crate::sensing::sense_light));
-                ran.expect("the general engine's resources are present");
-                let mut query = world.query::<(&AgentId, &SensorReadings)>();
-                for (id, readings) in query.iter(world) {
-                    out[id.0 as usize] = *readings;
-                }
+    /// What every living agent's sensors read in the current state, in id order: the readings
+    /// the next tick acts on (gains applied and sensor noise added; zero for point agents and
+    /// past a kind's sensor count). Computing them changes nothing the next tick uses.
+    pub fn readings(&mut self) -> Vec<[f64; MAX_SENSORS]> {
+        self.sense.run(&mut self.world);
+        let mut found: Vec<(AgentId, [f64; MAX_SENSORS])> = Vec::new();
+        crate::with_precision!(self.precision, F => {
+            for &count in &self.sensor_counts {
+                with_sensor_count!(count, S => {
+                    let mut query = self.world.query::<(&AgentId, &SensorReadings<F, S>)>();
+                    found.extend(query.iter(&self.world).map(|(id, r)| {
+                        let mut row = [0.0; MAX_SENSORS];
+                        for (slot, v) in row.iter_mut().zip(r.0) {
+                            *slot = v.to_f64();
+                        }
+                        (*id, row)
+                    }));
+                });
             }
-            Engine::Packed(Precision::F64) => packed_readings::<f64>(&mut self.world, &mut out),
-            Engine::Packed(Precision::F32) => packed_readings::<f32>(&mut self.world, &mut out),
-        }
-        out
+        });
+        let mut followers = self
+            .world
+            .query_filtered::<&AgentId, With<GradientFollower>>();
+        found.extend(
+            followers
+                .iter(&self.world)
+                .map(|id| (*id, [0.0; MAX_SENSORS])),
+        );
+        found.sort_unstable_by_key(|(id, _)| *id);
+        found.into_iter().map(|(_, r)| r).collect()
     }
 
     /// The whole dynamic state, as plain data.
     pub fn snapshot(&mut self) -> SimState {
-        let blank = AgentState::new(AgentBody::Vehicle(KindIndex(0)), Pose::default());
-        let mut agents = vec![blank; self.n_agents];
-        let mut put = |id: u32, kind: u16, pose: Pose| {
-            agents[id as usize] = AgentState::new(AgentBody::Vehicle(KindIndex(kind)), pose);
-        };
-        match self.engine {
-            Engine::General => {}
-            Engine::Packed(Precision::F64) => packed_poses::<f64>(&mut self.world, &mut put),
-            Engine::Packed(Precision::F32) => packed_poses::<f32>(&mut self.world, &mut put),
-        }
-        let mut vq = self
-            .world
-            .query::<(&AgentId, &Pose, &KindIndex, &SensorReadings, &WheelSpeeds)>();
-        for (id, pose, kind, readings, wheels) in vq.iter(&self.world) {
-            agents[id.0 as usize] = AgentState {
-                body: AgentBody::Vehicle(*kind),
-                pose: *pose,
-                readings: *readings,
-                wheels: *wheels,
-            };
-        }
-        let mut gq = self.world.query::<(&AgentId, &Pose, &GradientFollower)>();
-        for (id, pose, follower) in gq.iter(&self.world) {
-            agents[id.0 as usize] = AgentState::new(AgentBody::Gradient(*follower), *pose);
-        }
+        let extracted = self.extract();
+        let agents = extracted
+            .ids
+            .iter()
+            .zip(&extracted.bodies)
+            .zip(&extracted.poses)
+            .map(|((&id, &body), &pose)| AgentState { id, body, pose })
+            .collect();
         SimState {
             step: self.step(),
+            next_id: self.world.resource::<NextAgentId>().0,
             agents,
         }
     }
 
-    /// Replaces the simulation with one built from `config` and `state`.
-    pub fn restore(config: SimConfig, state: SimState) -> Self {
-        Simulation::new(config, state)
-    }
-}
-
-/// Spawns one entity per agent for the general systems.
-fn spawn_general(world: &mut World, agents: impl Iterator<Item = AgentState>) {
-    let mut vehicles = Vec::new();
-    let mut followers = Vec::new();
-    for (idx, agent) in agents.enumerate() {
-        let id = AgentId(idx as u32);
-        match agent.body {
-            AgentBody::Vehicle(kind) => vehicles.push((
-                id,
-                agent.pose,
-                crate::components::HeadingTrig::of(agent.pose.heading),
-                kind,
-                agent.readings,
-                agent.wheels,
-                Vehicle,
-            )),
-            AgentBody::Gradient(follower) => followers.push((id, agent.pose, follower)),
+    /// The configuration as it stands: the world, the source entities in id order, the
+    /// kinds and the settings.
+    pub fn config(&mut self) -> SimConfig {
+        let mut sources: Vec<(SourceId, Source)> = self
+            .world
+            .query::<(
+                &SourceId,
+                &SourceField,
+                &Modality,
+                &Motion,
+                Option<&ActiveWindow>,
+            )>()
+            .iter(&self.world)
+            .map(|(id, f, modality, motion, window)| {
+                let source = Source {
+                    position: f.position,
+                    amplitude: f.amplitude,
+                    shape: f.shape,
+                    modality: *modality,
+                    motion: motion.clone(),
+                    active: window.map(|w| [w.from, w.until]),
+                };
+                (*id, source)
+            })
+            .collect();
+        sources.sort_by_key(|(id, _)| *id);
+        SimConfig {
+            bounds: *self.world.resource::<WorldBounds>(),
+            sources: Sources(sources.into_iter().map(|(_, s)| s).collect()),
+            kinds: self.world.resource::<VehicleKinds>().clone(),
+            mutual: self.world.resource::<MutualField>().settings,
+            noise: *self.world.resource::<NoiseSettings>(),
+            precision: self.precision,
         }
     }
-    world.spawn_batch(vehicles);
-    world.spawn_batch(followers);
 }
 
-/// Spawns the packs of the packed engine in precision `F`; returns its schedule.
-fn spawn_packed<F: Real>(
+/// A [`Command`] that spawns an agent with the next unused id, for systems that add agents
+/// during a tick (they appear in the world when the schedule applies its commands).
+///
+/// # Panics
+///
+/// When applied, if the body names a kind that does not exist.
+pub struct SpawnAgent<B: Bundle = ()> {
+    /// What the agent is.
+    pub body: AgentBody,
+    /// Where it starts.
+    pub pose: Pose,
+    /// Components of your own to give it.
+    pub extra: B,
+}
+
+impl SpawnAgent {
+    /// A spawn of `body` at `pose`, with nothing extra.
+    pub fn new(body: AgentBody, pose: Pose) -> Self {
+        SpawnAgent {
+            body,
+            pose,
+            extra: (),
+        }
+    }
+}
+
+impl<B: Bundle> SpawnAgent<B> {
+    /// The same spawn, with `extra` inserted into the new agent.
+    pub fn with<C: Bundle>(self, extra: C) -> SpawnAgent<C> {
+        SpawnAgent {
+            body: self.body,
+            pose: self.pose,
+            extra,
+        }
+    }
+}
+
+impl<B: Bundle> Command for SpawnAgent<B> {
+    type Out = ();
+
+    fn apply(self, world: &mut World) {
+        match spawn_agent(world, self.body, self.pose) {
+            Ok((_, entity)) => {
+                world.entity_mut(entity).insert(self.extra);
+            }
+            Err(e) => panic!("cannot spawn an agent: {e}"),
+        }
+    }
+}
+
+/// Spawns one agent with the next unused id.
+fn spawn_agent(
     world: &mut World,
-    config: &SimConfig,
-    agents: impl Iterator<Item = AgentState>,
-    per_kind: &[usize],
-) -> Schedule {
-    world.insert_resource(PackedModel::<F>::new(config));
-    let vehicles = agents.enumerate().map(|(id, a)| match a.body {
-        AgentBody::Vehicle(kind) => (id as u32, kind.0, a.pose),
-        AgentBody::Gradient(_) => unreachable!("the packed engine has no gradient followers"),
-    });
-    world.spawn_batch(PackIter::<F, _>::new(vehicles, per_kind));
-    let mut schedule = Schedule::default();
-    schedule.set_executor(bevy_ecs::schedule::SingleThreadedExecutor::new());
-    schedule.configure_sets((crate::SimSystems::Stimuli, crate::SimSystems::Sense).chain());
-    schedule.add_systems((
-        gather_packs::<F>.in_set(crate::SimSystems::Stimuli),
-        step_packs::<F>.in_set(crate::SimSystems::Sense),
-    ));
-    schedule
-}
-
-/// What every live lane's sensors read now: the carried sources are gathered from the
-/// current poses, as the next tick will gather them.
-fn packed_readings<F: Real>(world: &mut World, out: &mut [SensorReadings]) {
-    use bevy_ecs::system::RunSystemOnce;
-    world
-        .run_system_once(gather_packs::<F>)
-        .expect("the packed engine's resources are present");
-    let field = world.resource::<crate::mutual::MutualField>();
-    let kinds = &world.resource::<VehicleKinds>().0;
-    let own = field.own_table(kinds);
-    let view = MutualView {
-        field,
-        bounds: world.resource::<WorldBounds>(),
-        own: &own,
-    };
-    let mutual = (!field.is_empty()).then_some(&view);
-    let model = world.resource::<PackedModel<F>>();
-    let path = world.resource::<SimdChoice>().0;
-    let mut query = world
-        .try_query::<&VehiclePack<F>>()
-        .expect("packs are registered");
-    for pack in query.iter(world) {
-        let readings = sense_pack_on(path, model, mutual, pack);
-        for i in 0..usize::from(pack.len) {
-            let slot = &mut out[pack.id[i] as usize].0;
-            for (s, r) in slot.iter_mut().zip(&readings) {
-                *s = r[i].to_f64();
+    body: AgentBody,
+    pose: Pose,
+) -> Result<(AgentId, Entity), SimBuildError> {
+    let id = AgentId(world.resource::<NextAgentId>().0);
+    let sensors = match body {
+        AgentBody::Vehicle(k) => {
+            let kinds = &world.resource::<VehicleKinds>().0;
+            match kinds.get(usize::from(k.0)) {
+                Some(kind) => kind.sensors.len(),
+                None => {
+                    return Err(SimBuildError::NoSuchKind {
+                        agent: id.0,
+                        kind: k.0,
+                        kinds: kinds.len(),
+                    });
+                }
             }
         }
+        AgentBody::Gradient(_) => 0,
+    };
+    world.resource_mut::<NextAgentId>().0 += 1;
+    let state = AgentState { id, body, pose };
+    let precision = *world.resource::<Precision>();
+    let entity = crate::with_precision!(precision, F => match body {
+        AgentBody::Vehicle(_) => with_sensor_count!(sensors, S => {
+            world.spawn(vehicle_bundle::<F, S>(&state)).id()
+        }),
+        AgentBody::Gradient(f) => world.spawn(follower_bundle::<F>(&state, f)).id(),
+    });
+    Ok((id, entity))
+}
+
+/// A vehicle's components.
+type VehicleBundle<F, const S: usize> = (
+    AgentId,
+    KindIndex,
+    Position<F>,
+    Heading<F>,
+    HeadingTrig<F>,
+    SensorReadings<F, S>,
+    WheelSpeeds<F>,
+);
+
+/// The components of vehicle `a` with `S` sensors, in precision `F`; the heading's sine and
+/// cosine by the integration's own function, so a restored run continues bit for bit.
+fn vehicle_bundle<F: Real, const S: usize>(a: &AgentState) -> VehicleBundle<F, S> {
+    let kind = match a.body {
+        AgentBody::Vehicle(k) => k,
+        AgentBody::Gradient(_) => KindIndex(0),
+    };
+    let heading = F::from_f64(a.pose.heading);
+    (
+        a.id,
+        kind,
+        position::<F>(a.pose),
+        Heading(heading),
+        HeadingTrig::of(heading),
+        SensorReadings::default(),
+        WheelSpeeds::default(),
+    )
+}
+
+fn follower_bundle<F: Real>(
+    a: &AgentState,
+    f: GradientFollower,
+) -> (AgentId, Position<F>, GradientFollower) {
+    (a.id, position::<F>(a.pose), f)
+}
+
+fn position<F: Real>(pose: Pose) -> Position<F> {
+    Position {
+        x: F::from_f64(pose.position.x),
+        y: F::from_f64(pose.position.y),
     }
 }
 
-/// Calls `visit(id, kind, pose)` for every live lane of every pack.
-fn packed_poses<F: Real>(world: &mut World, mut visit: impl FnMut(u32, u16, Pose)) {
-    let mut query = world.query::<&VehiclePack<F>>();
-    for pack in query.iter(world) {
-        for i in 0..usize::from(pack.len) {
-            visit(pack.id[i], pack.kind, pack.pose(i));
+/// An iterator that knows its exact length, so that `spawn_batch` reserves the table once.
+struct Exact<I> {
+    inner: I,
+    left: usize,
+}
+
+impl<I: Iterator> Iterator for Exact<I> {
+    type Item = I::Item;
+
+    fn next(&mut self) -> Option<I::Item> {
+        let item = self.inner.next()?;
+        self.left = self.left.saturating_sub(1);
+        Some(item)
+    }
+
+    fn size_hint(&self) -> (usize, Option<usize>) {
+        (self.left, Some(self.left))
+    }
+}
+
+impl<I: Iterator> ExactSizeIterator for Exact<I> {}
+
+/// Spawns the agents, vehicles kind by kind in id order, then the point agents.
+fn spawn_agents<F: Real>(
+    world: &mut World,
+    kinds: &VehicleKinds,
+    n_agents: usize,
+    agent: &impl Fn(usize) -> AgentState,
+    per_kind: &[usize],
+    followers: usize,
+) {
+    for (k, &count) in per_kind.iter().enumerate() {
+        if count == 0 {
+            continue;
+        }
+        let of_kind = (0..n_agents)
+            .map(agent)
+            .filter(|a| a.body == AgentBody::Vehicle(KindIndex(k as u16)));
+        with_sensor_count!(kinds.0[k].sensors.len(), S => {
+            world.spawn_batch(Exact {
+                inner: of_kind.map(|a| vehicle_bundle::<F, S>(&a)),
+                left: count,
+            });
+        });
+    }
+    if followers > 0 {
+        let points = (0..n_agents).map(agent).filter_map(|a| match a.body {
+            AgentBody::Gradient(f) => Some(follower_bundle::<F>(&a, f)),
+            AgentBody::Vehicle(_) => None,
+        });
+        world.spawn_batch(Exact {
+            inner: points,
+            left: followers,
+        });
+    }
+}
+
+/// Spawns one entity per source, in scenario order.
+fn spawn_sources(world: &mut World, sources: &Sources) {
+    for (i, s) in sources.0.iter().enumerate() {
+        let mut e = world.spawn((
+            SourceId(i as u32),
+            SourceField {
+                position: s.position,
+                amplitude: s.amplitude,
+                shape: s.shape,
+            },
+            s.modality,
+            s.motion.clone(),
+        ));
+        if let Some([from, until]) = s.active {
+            e.insert(ActiveWindow { from, until });
         }
     }
 }

@@ -35,6 +35,8 @@
 //! assert!(encode_png(&canvas).unwrap().starts_with(b"\x89PNG"));
 //! ```
 
+#![forbid(unsafe_code)]
+
 mod canvas;
 mod color;
 mod encode;

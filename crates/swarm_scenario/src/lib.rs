@@ -22,6 +22,8 @@
 //! assert_eq!(sim.step(), 10);
 //! ```
 
+#![forbid(unsafe_code)]
+
 mod error;
 mod kinds;
 mod load;

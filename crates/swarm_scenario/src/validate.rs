@@ -8,7 +8,7 @@ use rand_pcg::Pcg64Mcg;
 use swarm_core::{
     AgentBody, AgentState, Connection, Emission, FieldShape, KindIndex, MAX_SENSORS, Motion,
     MutualSettings, N_MOTORS, NoiseSettings, Pose, Precision, Response, SensorSpec, SimConfig,
-    SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds,
+    SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds, splitmix64,
 };
 
 use crate::error::ScenarioError;
@@ -22,10 +22,14 @@ pub const DEFAULT_MAX_VEHICLES: u64 = 100_000_000;
 pub const MAX_STEPS: u64 = 1_000_000_000_000;
 
 /// The estimated memory one vehicle needs while a run is built and runs: its plain-data state
-/// while the world is built, its ECS components with their bookkeeping, and its slot in the
-/// pose buffer that outputs read.
-pub const ESTIMATED_BYTES_PER_VEHICLE: u64 =
-    (std::mem::size_of::<AgentState>() + 112 + std::mem::size_of::<Pose>()) as u64;
+/// while the world is built, its entity (components, change ticks and bevy's bookkeeping:
+/// about 200 bytes in f64, measured by `swarm bench`), and its share of the extracted copy
+/// and the pose buffer that outputs read.
+pub const ESTIMATED_BYTES_PER_VEHICLE: u64 = (std::mem::size_of::<AgentState>()
+    + 210
+    + std::mem::size_of::<swarm_core::AgentBody>()
+    + 2 * std::mem::size_of::<Pose>()
+    + 8) as u64;
 
 /// Limits a scenario is checked against.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -91,15 +95,38 @@ impl Scenario {
         self.raw.render.unwrap_or_default()
     }
 
-    /// The initial state: single vehicles at their poses, groups placed from the seed.
+    /// The ids of the agents entry `entry` of `vehicles` places: one for a single pose, `count`
+    /// consecutive ones for a group; `None` past the last entry.
+    pub fn entry_ids(&self, entry: usize) -> Option<std::ops::Range<u32>> {
+        let mut first = 0u64;
+        for (i, e) in self.entries.iter().enumerate() {
+            let count = match e.placement {
+                Placement::Single(_) => 1,
+                Placement::Group { count, .. } => count,
+            };
+            if i == entry {
+                return Some(first as u32..(first + count) as u32);
+            }
+            first += count;
+        }
+        None
+    }
+
+    /// The initial state: single vehicles at their poses, groups placed from the seed, numbered
+    /// in scenario order.
     ///
     /// Each agent of a group draws from its own random stream, keyed by the seed and its id,
     /// so placement does not depend on the order or threads it is computed with.
     pub fn initial_state(&self) -> SimState {
         let mut agents = Vec::with_capacity(self.n_agents as usize);
+        let state = |id: usize, body, pose| AgentState {
+            id: swarm_core::AgentId(id as u32),
+            body,
+            pose,
+        };
         for entry in &self.entries {
             match entry.placement {
-                Placement::Single(pose) => agents.push(AgentState::new(entry.body, pose)),
+                Placement::Single(pose) => agents.push(state(agents.len(), entry.body, pose)),
                 Placement::Group {
                     count,
                     min,
@@ -117,12 +144,16 @@ impl Scenario {
                             position: DVec2::new(x, y),
                             heading: heading.unwrap_or(theta),
                         };
-                        agents.push(AgentState::new(entry.body, pose));
+                        agents.push(state(agents.len(), entry.body, pose));
                     }
                 }
             }
         }
-        SimState { step: 0, agents }
+        SimState {
+            step: 0,
+            next_id: agents.len() as u32,
+            agents,
+        }
     }
 }
 
@@ -136,13 +167,6 @@ pub fn agent_rng(seed: u64, id: u64) -> Pcg64Mcg {
 /// The seed of run `index` of a sweep whose seed is `seed`.
 pub fn derive_seed(seed: u64, index: u64) -> u64 {
     splitmix64(seed ^ splitmix64(index.wrapping_add(0x5357_4545_5000)))
-}
-
-fn splitmix64(mut z: u64) -> u64 {
-    z = z.wrapping_add(0x9e37_79b9_7f4a_7c15);
-    z = (z ^ (z >> 30)).wrapping_mul(0xbf58_476d_1ce4_e5b9);
-    z = (z ^ (z >> 27)).wrapping_mul(0x94d0_49bb_1331_11eb);
-    z ^ (z >> 31)
 }
 
 struct Checker<'a> {
@@ -464,15 +488,6 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         precision: Precision::F64,
     };
     if precision == Precision::F32 {
-        let followers = entries
-            .iter()
-            .any(|e| matches!(e.body, AgentBody::Gradient(_)));
-        if let Some(why) = swarm_core::packed::unsupported(&config, followers) {
-            return Err(ck.err(
-                "precision",
-                format!("F32 runs on the packed engine, which does not support {why}; use F64"),
-            ));
-        }
         let corner = [min.x, min.y, max.x, max.y];
         if corner.iter().any(|c| c.abs() > 1e30) {
             return Err(ck.err(
@@ -627,7 +642,7 @@ fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams,
             *slot = ck.positive(&format!("{at}.{name}"), v)?;
         }
     }
-    params.check().map_err(|m| ck.err(at, m))?;
+    params.check().map_err(|m| ck.err(at, m.to_string()))?;
     Ok(params)
 }
 

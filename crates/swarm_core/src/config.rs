@@ -1,64 +1,63 @@
-//! Resources: world-wide data shared by all agents.
+//! The fixed description of a simulation, as plain data: the world, the sources, the vehicle
+//! kinds and the settings. [`SimConfig`] is what a scenario validates into; the simulation
+//! holds its parts as resources ([`crate::WorldBounds`], [`VehicleKinds`], …) and sources as
+//! entities, and derives the working-precision model from them.
 
 use bevy_ecs::resource::Resource;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+use crate::bounds::WorldBounds;
 use crate::components::{MAX_SENSORS, N_MOTORS};
 use crate::field::{FieldShape, Modality, Source};
-use crate::wrap::Boundary;
+use crate::lanes::Real;
 
-/// The world rectangle and what happens at its edges.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct WorldBounds {
-    /// The lower-left corner.
-    pub min: DVec2,
-    /// The upper-right corner.
-    pub max: DVec2,
-    /// The edge rule.
-    pub boundary: Boundary,
+/// Everything that does not change while the simulation runs (unless a system of yours
+/// changes it).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct SimConfig {
+    /// The world rectangle and its edge rule.
+    pub bounds: WorldBounds,
+    /// The stimulus sources, in scenario order.
+    pub sources: Sources,
+    /// The vehicle kinds that [`crate::KindIndex`] points into.
+    pub kinds: VehicleKinds,
+    /// How carried sources are sensed.
+    pub mutual: MutualSettings,
+    /// Sensor and motor noise.
+    pub noise: NoiseSettings,
+    /// The floating-point type of the state and its arithmetic.
+    #[serde(default)]
+    pub precision: Precision,
 }
 
-impl WorldBounds {
-    /// The rectangle's width and height.
-    pub fn size(&self) -> DVec2 {
-        self.max - self.min
-    }
+/// The floating-point type the simulation state and arithmetic use.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Precision {
+    /// Double precision, the seed-exact default.
+    #[default]
+    F64,
+    /// Single precision: half the memory and twice the lanes; see the README for its error.
+    F32,
+}
 
-    /// The offset from `from` to `to`, as the boundary sees it.
-    ///
-    /// On a torus this is the minimum image; elsewhere it is the plain difference.
-    #[inline]
-    pub fn offset(&self, from: DVec2, to: DVec2) -> DVec2 {
-        let d = to - from;
-        match self.boundary {
-            Boundary::Torus => {
-                let size = self.size();
-                DVec2::new(min_image(d.x, size.x), min_image(d.y, size.y))
-            }
-            _ => d,
+impl Precision {
+    /// `"f64"` or `"f32"`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Precision::F64 => f64::NAME,
+            Precision::F32 => f32::NAME,
         }
     }
 }
 
-/// The offset `d` folded to the nearest periodic image: the torus's minimum-image convention.
-///
-/// Ties round to even; they cannot occur for points inside the world, where |d| < period.
-#[inline(always)]
-pub(crate) fn min_image<F: crate::lanes::Real>(d: F, period: F) -> F {
-    let folded = d - period * (d / period).round_even();
-    if d.abs() <= F::from_f64(0.5) * period {
-        d
-    } else {
-        folded
-    }
-}
-
-/// The stimulus sources, summed to make the field.
-#[derive(Resource, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+/// The stimulus sources, summed in this order to make the field.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct Sources(pub Vec<Source>);
 
-/// The step counter: how many updates have run.
+/// The step counter: how many updates have run. The last system of a tick advances it
+/// ([`crate::SimSystems::Boundary`] is followed by the clock), so systems of a tick see the
+/// number of the step they compute, counted from 0.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
 pub struct SimClock {
     /// Updates completed so far.
@@ -90,24 +89,6 @@ pub enum Response {
         /// How wide the preference is.
         width: f64,
     },
-}
-
-impl Response {
-    /// Applies the response to reading `s`.
-    #[inline]
-    pub fn apply(&self, s: f64) -> f64 {
-        match *self {
-            Response::Linear => s,
-            Response::Inhibitory { level } => (level - s).max(0.0),
-            Response::Sigmoid { threshold, slope } => {
-                1.0 / (1.0 + (-slope * (s - threshold)).exp())
-            }
-            Response::Peaked { center, width } => {
-                let z = (s - center) / width;
-                (-(z * z)).exp()
-            }
-        }
-    }
 }
 
 /// One sensor on a vehicle's body.
@@ -193,41 +174,81 @@ impl VehicleParams {
         }
     }
 
-    /// Checks the structural invariants the systems rely on.
-    pub fn check(&self) -> Result<(), String> {
+    /// Checks the structural invariants the systems rely on; [`crate::Simulation::new`]
+    /// refuses kinds that fail it.
+    pub fn check(&self) -> Result<(), VehicleKindError> {
         if self.sensors.len() > MAX_SENSORS {
-            return Err(format!(
-                "{} sensors given, at most {MAX_SENSORS} are supported",
-                self.sensors.len()
-            ));
+            return Err(VehicleKindError::TooManySensors(self.sensors.len()));
         }
         for (i, c) in self.connections.iter().enumerate() {
             if c.sensor >= self.sensors.len() {
-                return Err(format!(
-                    "connection {i} uses sensor {} but the kind has {} sensors",
-                    c.sensor,
-                    self.sensors.len()
-                ));
+                return Err(VehicleKindError::NoSuchSensor {
+                    connection: i,
+                    sensor: c.sensor,
+                    sensors: self.sensors.len(),
+                });
             }
             if c.motor >= N_MOTORS {
-                return Err(format!(
-                    "connection {i} uses motor {} but a vehicle has {N_MOTORS} motors",
-                    c.motor
-                ));
+                return Err(VehicleKindError::NoSuchMotor {
+                    connection: i,
+                    motor: c.motor,
+                });
             }
         }
         Ok(())
     }
 }
 
+/// Why [`VehicleParams::check`] refused a kind.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum VehicleKindError {
+    /// More than [`MAX_SENSORS`] sensors.
+    TooManySensors(usize),
+    /// A connection names a sensor the kind lacks.
+    NoSuchSensor {
+        /// The connection's index.
+        connection: usize,
+        /// The sensor it names.
+        sensor: usize,
+        /// How many sensors the kind has.
+        sensors: usize,
+    },
+    /// A connection names a motor other than 0 (left) and 1 (right).
+    NoSuchMotor {
+        /// The connection's index.
+        connection: usize,
+        /// The motor it names.
+        motor: usize,
+    },
+}
+
+impl std::fmt::Display for VehicleKindError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match *self {
+            VehicleKindError::TooManySensors(n) => {
+                write!(f, "{n} sensors given, at most {MAX_SENSORS} are supported")
+            }
+            VehicleKindError::NoSuchSensor {
+                connection,
+                sensor,
+                sensors,
+            } => write!(
+                f,
+                "connection {connection} uses sensor {sensor} but the kind has {sensors} sensors"
+            ),
+            VehicleKindError::NoSuchMotor { connection, motor } => write!(
+                f,
+                "connection {connection} uses motor {motor} but a vehicle has {N_MOTORS} motors"
+            ),
+        }
+    }
+}
+
+impl std::error::Error for VehicleKindError {}
+
 /// Every vehicle kind of the simulation, indexed by [`crate::KindIndex`].
 #[derive(Resource, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct VehicleKinds(pub Vec<VehicleParams>);
-
-/// The sources as they are during the current step: only the active ones, at their current
-/// positions. Rebuilt from [`Sources`] at the start of every tick.
-#[derive(Resource, Clone, Debug, Default, PartialEq)]
-pub struct ActiveSources(pub Vec<Source>);
 
 /// How vehicles sense the sources other vehicles carry.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

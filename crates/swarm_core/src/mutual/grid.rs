@@ -1,28 +1,11 @@
-//! Swarms that sense themselves: the field of the sources vehicles carry.
-//!
-//! Each tick, [`rebuild_mutual_field`] gathers every emitting vehicle, in id order, into
-//! groups of equal shape and modality. A sensor then reads a group either exactly (the sum
-//! over every emitter but its own vehicle: O(N) per sensor) or from a grid: emitters are
-//! splatted bilinearly onto a grid, the grid is blurred with the Gaussian kernel (separable,
-//! so two 1-D passes), and the sensor interpolates bilinearly and subtracts its own vehicle's
-//! exact contribution.
-//!
-//! Splatting and interpolating each blur by a tent, which adds a variance of `h²/6` per axis
-//! each; the grid kernel is narrowed by that much (and rescaled to keep its peak), which
-//! cancels the second-order error and leaves one of order `(h/s)⁴` for a kernel of standard
-//! deviation `s`. With the default cell `h = s/6` the error of a reading is below 1e-3 of
-//! the largest reading (tested against the exact sum at 10,000 vehicles).
+//! The Gaussian grid: emitters splatted bilinearly onto a regular grid, blurred with the
+//! kernel in two separable passes, and read back by bilinear interpolation.
 
-use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-use crate::components::{AgentId, KindIndex, MAX_SENSORS, Pose, Vehicle};
-use crate::field::{FieldShape, Modality};
-use crate::resources::{MutualMethod, MutualSettings, VehicleKinds, VehicleParams, WorldBounds};
-use crate::wrap::Boundary;
-
-/// Above this many emitters in a group, `Auto` uses the grid (when it can).
-pub const GRID_THRESHOLD: usize = 2000;
+use crate::bounds::{Boundary, WorldBounds};
+use crate::lanes::{SimdPath, dispatch};
+use crate::mutual::Emitter;
 
 /// Groups larger than this are splatted in [`SPLAT_CHUNKS`] chunks.
 const SPLAT_CHUNK_THRESHOLD: usize = 8192;
@@ -36,123 +19,6 @@ const MAX_GRID_SIDE: usize = 4096;
 
 /// Kernel taps stop where the kernel falls below this fraction of its peak.
 const KERNEL_CUTOFF: f64 = 1e-7;
-
-/// One emitting vehicle.
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct Emitter {
-    /// The vehicle's id.
-    pub id: u32,
-    /// Where it is.
-    pub position: DVec2,
-    /// Its emission's amplitude.
-    pub amplitude: f64,
-}
-
-/// Emitters of one shape and modality, and how they are read.
-#[derive(Clone, Debug)]
-pub struct EmissionGroup {
-    /// What the group emits.
-    pub modality: Modality,
-    /// How each emission falls off.
-    pub shape: FieldShape,
-    /// How many vehicles emit.
-    pub count: usize,
-    /// The emitters, in id order, when the group is summed exactly (the packed engine splats
-    /// grid groups straight from its packs and leaves this empty; the general engine always
-    /// lists them).
-    pub emitters: Vec<Emitter>,
-    /// The blurred grid, when the group is read from one.
-    pub grid: Option<GaussianGrid>,
-}
-
-/// The field of carried sources, rebuilt every tick.
-#[derive(Resource, Clone, Debug, Default)]
-pub struct MutualField {
-    /// The settings it was built with.
-    pub settings: MutualSettings,
-    /// One group per (shape, modality).
-    pub groups: Vec<EmissionGroup>,
-}
-
-impl MutualField {
-    /// A field with these settings and no emitters yet.
-    pub fn new(settings: MutualSettings) -> Self {
-        MutualField {
-            settings,
-            groups: Vec::new(),
-        }
-    }
-
-    /// What a vehicle carrying `emission` contributes to its own sensor at body-frame
-    /// `offset` of modality `modality` through the groups read from a grid, which include
-    /// every emitter; the exact sum leaves the vehicle out by itself.
-    pub fn own_contribution(
-        &self,
-        emission: Option<crate::resources::Emission>,
-        modality: Modality,
-        offset: DVec2,
-    ) -> f64 {
-        let Some(e) = emission else { return 0.0 };
-        self.groups
-            .iter()
-            .filter(|g| g.grid.is_some() && g.modality == modality)
-            .filter(|g| e.modality == modality && g.shape == e.shape)
-            .map(|g| e.amplitude * shape_value(g.shape, offset.length_squared()))
-            .sum()
-    }
-
-    /// Whether any vehicle carries a source.
-    pub fn is_empty(&self) -> bool {
-        self.groups.iter().all(|g| g.count == 0)
-    }
-
-    /// The grid, when the one group of modality `modality` is read from a grid: then
-    /// [`MutualField::sample`] is `0.0 + grid.sample(at)`, which a caller can inline.
-    pub fn only_grid(&self, modality: Modality) -> Option<&GaussianGrid> {
-        let mut groups = self.groups.iter().filter(|g| g.modality == modality);
-        match (groups.next(), groups.next()) {
-            (Some(g), None) => g.grid.as_ref(),
-            _ => None,
-        }
-    }
-
-    /// What a sensor of modality `modality` at `at`, on vehicle `own`, reads from every
-    /// group but its own vehicle's emission.
-    #[inline]
-    pub fn sample(&self, bounds: &WorldBounds, modality: Modality, at: DVec2, own: u32) -> f64 {
-        let mut total = 0.0;
-        for group in &self.groups {
-            if group.modality != modality {
-                continue;
-            }
-            let value_at = |e: &Emitter| {
-                let d = bounds.offset(e.position, at);
-                e.amplitude * shape_value(group.shape, d.x * d.x + d.y * d.y)
-            };
-            match &group.grid {
-                // The vehicle's own contribution is taken off by the caller, from
-                // [`MutualField::own_contribution`].
-                Some(grid) => total += grid.sample(at),
-                None => {
-                    for e in &group.emitters {
-                        if e.id != own {
-                            total += value_at(e);
-                        }
-                    }
-                }
-            }
-        }
-        total
-    }
-}
-
-#[inline]
-fn shape_value(shape: FieldShape, d2: f64) -> f64 {
-    match shape {
-        FieldShape::Gaussian { sigma } => (-sigma * d2).exp(),
-        FieldShape::InverseSquare { core } => 1.0 / (1.0 + d2 / (core * core)),
-    }
-}
 
 /// A regular grid holding the blurred field of splatted Gaussian emitters.
 #[derive(Clone, Debug)]
@@ -239,14 +105,14 @@ impl GaussianGrid {
     }
 
     /// Splats `emitters` in order and blurs, rows and then columns in parallel.
-    pub fn build(&mut self, emitters: &[Emitter], parallel: bool) {
+    ///
+    /// The stencils are computed 64 emitters at a time across lanes, compiled for `path`.
+    pub fn build(&mut self, emitters: &[Emitter], parallel: bool, path: SimdPath) {
         // Large groups are splatted in a fixed number of id-ordered chunks.
         let per_chunk = emitters.len().div_ceil(splat_chunks(emitters.len())).max(1);
         let parts: Vec<&[Emitter]> = emitters.chunks(per_chunk).collect();
         self.build_from(parts.len(), parallel, |c, splat| {
-            for e in parts[c] {
-                splat.add(e.position, e.amplitude);
-            }
+            dispatch!(path, || splat_emitters(splat, parts[c]))
         });
     }
 
@@ -515,19 +381,20 @@ impl Splat<'_> {
 }
 
 impl Splat<'_> {
-    /// [`Splat::add`] for the first `live` of `L` points, in order, all of emission
-    /// `amplitude`, with the same bits; the stencils are computed across the lanes.
+    /// [`Splat::add`] for the first `live` of `L` points, in order, of emissions
+    /// `amplitudes`, with the same bits; the stencils are computed across the lanes.
     #[inline(always)]
     pub fn add_lanes<const L: usize>(
         &mut self,
         x: &[f64; L],
         y: &[f64; L],
+        amplitudes: &[f64; L],
         live: usize,
-        amplitude: f64,
     ) {
         let lanes = self.geometry.stencil_lanes(x, y);
         let row = self.geometry.nx;
         for i in 0..live {
+            let amplitude = amplitudes[i];
             if lanes.inside[i] == 1 {
                 let k = lanes.base[i] as usize;
                 let (tx, ty) = (lanes.tx[i], lanes.ty[i]);
@@ -539,6 +406,19 @@ impl Splat<'_> {
                 self.add(DVec2::new(x[i], y[i]), amplitude);
             }
         }
+    }
+}
+
+/// Splats `emitters` in order, 64 at a time.
+#[inline(always)]
+fn splat_emitters(splat: &mut Splat<'_>, emitters: &[Emitter]) {
+    const L: usize = 64;
+    for lanes in emitters.chunks(L) {
+        let (mut x, mut y, mut a) = ([0.0; L], [0.0; L], [0.0; L]);
+        for (i, e) in lanes.iter().enumerate() {
+            (x[i], y[i], a[i]) = (e.position.x, e.position.y, e.amplitude);
+        }
+        splat.add_lanes(&x, &y, &a, lanes.len());
     }
 }
 
@@ -583,17 +463,10 @@ fn convolve(line: &[f64], kernel: &[f64], periodic: bool, out: &mut [f64]) {
     }
 }
 
-/// Puts emitters in id order; a no-op for emitters already in order.
-pub fn sort_by_id(emitters: &mut [Emitter]) {
-    if !emitters.windows(2).all(|w| w[0].id < w[1].id) {
-        emitters.sort_by_key(|e| e.id);
-    }
-}
-
 /// Fills `out`, `len` values per line, line by line, on the compute pool when `parallel`.
 /// Each line is computed on its own, so the result does not depend on the split.
 fn for_rows(out: &mut [f64], len: usize, parallel: bool, f: impl Fn(usize, &mut [f64]) + Sync) {
-    if !parallel {
+    if !parallel || crate::parallel::pool_threads() <= 1 {
         for (j, line) in out.chunks_mut(len).enumerate() {
             f(j, line);
         }
@@ -613,150 +486,11 @@ fn for_rows(out: &mut [f64], len: usize, parallel: bool, f: impl Fn(usize, &mut 
     });
 }
 
-/// Gathers emitters and rebuilds each group's grid, on the general engine.
-pub fn rebuild_mutual_field(
-    kinds: Res<VehicleKinds>,
-    bounds: Res<WorldBounds>,
-    par: Res<crate::parallel::Parallelism>,
-    mut field: ResMut<MutualField>,
-    query: Query<(&AgentId, &Pose, &KindIndex), With<Vehicle>>,
-) {
-    let vehicles = query
-        .iter()
-        .map(|(id, pose, kind)| (id.0, kind.0, pose.position));
-    field.rebuild(&kinds.0, &bounds, par.enabled, vehicles);
-}
-
-impl MutualField {
-    /// Sets up one group per (shape, modality) that the kinds carry, in the order kinds list
-    /// them, and returns each kind's group; `None` when no kind carries a source.
-    pub fn prepare(&mut self, kinds: &[VehicleParams]) -> Option<Vec<Option<usize>>> {
-        if kinds.iter().all(|k| k.carries.is_none()) {
-            return None;
-        }
-        let mut group_of_kind = Vec::with_capacity(kinds.len());
-        let mut keys: Vec<(FieldShape, Modality)> = Vec::new();
-        for k in kinds {
-            group_of_kind.push(k.carries.map(|e| {
-                let key = (e.shape, e.modality);
-                match keys.iter().position(|q| *q == key) {
-                    Some(g) => g,
-                    None => {
-                        keys.push(key);
-                        keys.len() - 1
-                    }
-                }
-            }));
-        }
-        if self.groups.len() != keys.len() {
-            self.groups = keys
-                .iter()
-                .map(|&(shape, modality)| EmissionGroup {
-                    modality,
-                    shape,
-                    count: 0,
-                    emitters: Vec::new(),
-                    grid: None,
-                })
-                .collect();
-        }
-        Some(group_of_kind)
-    }
-
-    /// The grid group `g` of `count` emitters is read from, set up for this world, or `None`
-    /// (and the group's grid dropped) when it is summed exactly.
-    pub fn grid_for(
-        &mut self,
-        g: usize,
-        bounds: &WorldBounds,
-        count: usize,
-    ) -> Option<&mut GaussianGrid> {
-        let settings = self.settings;
-        let group = &mut self.groups[g];
-        group.count = count;
-        let sigma = match group.shape {
-            FieldShape::Gaussian { sigma } => sigma,
-            FieldShape::InverseSquare { .. } => {
-                group.grid = None;
-                return None;
-            }
-        };
-        let use_grid = match settings.method {
-            _ if bounds.boundary == Boundary::Open => false,
-            MutualMethod::Exact => false,
-            MutualMethod::Grid => true,
-            MutualMethod::Auto => count > GRID_THRESHOLD,
-        };
-        if !use_grid {
-            group.grid = None;
-            return None;
-        }
-        Some(
-            group
-                .grid
-                .get_or_insert_with(|| GaussianGrid::new(bounds, sigma, settings.cell)),
-        )
-    }
-
-    /// Gathers the emitters among `vehicles` (id, kind, position) into their groups, in id
-    /// order, and builds each group's grid where the settings call for one.
-    pub fn rebuild(
-        &mut self,
-        kinds: &[VehicleParams],
-        bounds: &WorldBounds,
-        parallel: bool,
-        vehicles: impl Iterator<Item = (u32, u16, DVec2)>,
-    ) {
-        let Some(group_of_kind) = self.prepare(kinds) else {
-            return;
-        };
-        // Emitters in id order into their groups, so the order of the sums is fixed. They
-        // usually arrive as a few runs of increasing ids, which the stable sort merges in
-        // linear time.
-        for group in &mut self.groups {
-            group.emitters.clear();
-        }
-        for (id, kind, position) in vehicles {
-            let k = usize::from(kind);
-            if let (Some(g), Some(e)) = (group_of_kind[k], kinds[k].carries) {
-                self.groups[g].emitters.push(Emitter {
-                    id,
-                    position,
-                    amplitude: e.amplitude,
-                });
-            }
-        }
-        for g in 0..self.groups.len() {
-            let mut emitters = std::mem::take(&mut self.groups[g].emitters);
-            sort_by_id(&mut emitters);
-            if let Some(grid) = self.grid_for(g, bounds, emitters.len()) {
-                grid.build(&emitters, parallel);
-            }
-            self.groups[g].emitters = emitters;
-        }
-    }
-
-    /// For each kind, what its own carried source adds at each of its sensors through the
-    /// groups read from a grid ([`MutualField::own_contribution`]): computed once per tick,
-    /// and taken off every reading.
-    pub fn own_table(&self, kinds: &[VehicleParams]) -> Vec<[f64; MAX_SENSORS]> {
-        kinds
-            .iter()
-            .map(|k| {
-                let mut row = [0.0; MAX_SENSORS];
-                for (slot, s) in row.iter_mut().zip(&k.sensors) {
-                    *slot = self.own_contribution(k.carries, s.modality, s.position);
-                }
-                row
-            })
-            .collect()
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
 
+    use crate::bounds::Boundary;
     use crate::testing::world as bounds;
 
     #[test]
@@ -770,7 +504,7 @@ mod tests {
                 position: DVec2::new(1.013, 0.977),
                 amplitude: 2.0,
             };
-            grid.build(&[e], false);
+            grid.build(&[e], false, SimdPath::detect());
             let mut worst: f64 = 0.0;
             for k in 0..400 {
                 let p = DVec2::new(0.7 + 0.0015 * k as f64, 0.8 + 0.001 * (k % 37) as f64);
@@ -790,7 +524,7 @@ mod tests {
             position: DVec2::new(0.01, 1.0),
             amplitude: 1.0,
         };
-        grid.build(&[e], false);
+        grid.build(&[e], false, SimdPath::detect());
         let across = grid.sample(DVec2::new(1.99, 1.0));
         let exact = (-100.0f64 * 0.02 * 0.02).exp();
         // Near its peak a single kernel is reproduced to about half a percent.
@@ -810,7 +544,7 @@ mod tests {
                     amplitude: 1.0 + next(),
                 })
                 .collect();
-            grid.build(&emitters, false);
+            grid.build(&emitters, false, SimdPath::detect());
             let (nx, _) = grid.dims();
             let h = 2.0 / nx as f64;
             // Points inside, on nodes, on the last cell, just outside, far outside, NaN.
@@ -873,7 +607,7 @@ mod tests {
                     geometry: grid.geometry(),
                     grid: &mut lanes,
                 };
-                c.add_lanes(&x, &y, live, amplitude);
+                c.add_lanes(&x, &y, &[amplitude; 64], live);
             }
             assert!(one.iter().any(|v| *v != 0.0));
             assert!(
@@ -938,8 +672,8 @@ mod tests {
             .collect();
         let mut a = GaussianGrid::new(&b, 50.0, None);
         let mut c = a.clone();
-        a.build(&emitters, false);
-        c.build(&emitters, true);
+        a.build(&emitters, false, SimdPath::baseline());
+        c.build(&emitters, true, SimdPath::detect());
         assert!(
             a.values
                 .iter()

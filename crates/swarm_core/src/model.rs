@@ -1,0 +1,307 @@
+//! The configuration in the working precision: what the kernels read.
+//!
+//! [`Model`] is derived from [`VehicleKinds`], [`WorldBounds`] and [`NoiseSettings`] and rebuilt
+//! whenever one of them changes; [`ActiveField`] is derived each tick from the source entities.
+//! Neither holds state of its own.
+
+use bevy_ecs::prelude::*;
+
+use crate::bounds::{Boundary, WorldBounds};
+use crate::components::{ActiveWindow, N_MOTORS, SourceField, SourceId};
+use crate::config::{NoiseSettings, Response, SimClock, VehicleKinds, VehicleParams};
+use crate::field::{Modality, Motion, Shape};
+use crate::lanes::Real;
+
+/// How a reading becomes drive along one connection, in the working precision.
+#[derive(Clone, Copy, Debug)]
+pub(crate) enum ResponseModel<F> {
+    /// `s`.
+    Linear,
+    /// `max(level − s, 0)`.
+    Inhibitory { level: F },
+    /// `1 / (1 + exp(neg_slope · (s − threshold)))`.
+    Sigmoid { threshold: F, neg_slope: F },
+    /// `exp(−((s − center) / width)²)`.
+    Peaked { center: F, width: F },
+}
+
+impl<F: Real> ResponseModel<F> {
+    fn new(response: Response) -> Self {
+        let f = F::from_f64;
+        match response {
+            Response::Linear => ResponseModel::Linear,
+            Response::Inhibitory { level } => ResponseModel::Inhibitory { level: f(level) },
+            Response::Sigmoid { threshold, slope } => ResponseModel::Sigmoid {
+                threshold: f(threshold),
+                neg_slope: f(-slope),
+            },
+            Response::Peaked { center, width } => ResponseModel::Peaked {
+                center: f(center),
+                width: f(width),
+            },
+        }
+    }
+}
+
+/// `max(level − s, 0)`. Lane loops call the response functions once the response is known,
+/// so that the loop has no branch and vectorises.
+#[inline(always)]
+pub(crate) fn inhibitory<F: Real>(level: F, s: F) -> F {
+    let v = level - s;
+    if v > F::ZERO { v } else { F::ZERO }
+}
+
+/// `1 / (1 + exp(neg_slope · (s − threshold)))`.
+#[inline(always)]
+pub(crate) fn sigmoid<F: Real>(threshold: F, neg_slope: F, s: F) -> F {
+    F::ONE / (F::ONE + F::exp(neg_slope * (s - threshold)))
+}
+
+/// `exp(−((s − center) / width)²)`.
+#[inline(always)]
+pub(crate) fn peaked<F: Real>(center: F, width: F, s: F) -> F {
+    let z = (s - center) / width;
+    F::exp(-(z * z))
+}
+
+/// One sensor of a kind: its body-frame position, gain and modality.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct SensorModel<F> {
+    pub(crate) x: F,
+    pub(crate) y: F,
+    pub(crate) gain: F,
+    pub(crate) modality: Modality,
+}
+
+/// One sensor-to-motor connection.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ConnectionModel<F> {
+    pub(crate) sensor: usize,
+    pub(crate) motor: usize,
+    pub(crate) weight: F,
+    pub(crate) response: ResponseModel<F>,
+}
+
+/// A vehicle kind in the working precision.
+#[derive(Clone, Debug)]
+pub(crate) struct KindModel<F> {
+    pub(crate) sensors: Vec<SensorModel<F>>,
+    pub(crate) connections: Vec<ConnectionModel<F>>,
+    pub(crate) bias: [F; N_MOTORS],
+    /// `r / D`.
+    pub(crate) ratio: F,
+    pub(crate) position_step: F,
+    pub(crate) heading_step: F,
+}
+
+impl<F: Real> KindModel<F> {
+    fn new(k: &VehicleParams) -> Self {
+        let f = F::from_f64;
+        KindModel {
+            sensors: k
+                .sensors
+                .iter()
+                .map(|s| SensorModel {
+                    x: f(s.position.x),
+                    y: f(s.position.y),
+                    gain: f(s.gain),
+                    modality: s.modality,
+                })
+                .collect(),
+            connections: k
+                .connections
+                .iter()
+                .map(|c| ConnectionModel {
+                    sensor: c.sensor,
+                    motor: c.motor,
+                    weight: f(c.weight),
+                    response: ResponseModel::new(c.response),
+                })
+                .collect(),
+            bias: k.bias.map(f),
+            ratio: f(k.wheel_radius / k.body_diameter),
+            position_step: f(k.position_step),
+            heading_step: f(k.heading_step),
+        }
+    }
+}
+
+/// The world rectangle in the working precision.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct BoundsModel<F> {
+    pub(crate) min: [F; 2],
+    pub(crate) max: [F; 2],
+    pub(crate) size: [F; 2],
+    pub(crate) half: [F; 2],
+    pub(crate) boundary: Boundary,
+}
+
+impl<F: Real> BoundsModel<F> {
+    fn new(b: &WorldBounds) -> Self {
+        let f = F::from_f64;
+        let size = [f(b.size().x), f(b.size().y)];
+        BoundsModel {
+            min: [f(b.min.x), f(b.min.y)],
+            max: [f(b.max.x), f(b.max.y)],
+            size,
+            half: size.map(|s| F::from_f64(0.5) * s),
+            boundary: b.boundary,
+        }
+    }
+}
+
+/// Noise settings in the working precision.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct NoiseModel<F> {
+    pub(crate) seed: u64,
+    pub(crate) sensor: F,
+    pub(crate) motor: F,
+}
+
+impl<F: Real> NoiseModel<F> {
+    /// Whether any channel is noisy.
+    #[inline]
+    pub(crate) fn noisy(&self) -> bool {
+        self.sensor > F::ZERO || self.motor > F::ZERO
+    }
+}
+
+/// The kinds, the world and the noise in the working precision `F`: derived from
+/// [`VehicleKinds`], [`WorldBounds`] and [`NoiseSettings`], and rebuilt in
+/// [`crate::SimSystems::Stimuli`] whenever one of them changes.
+#[derive(Resource, Clone, Debug)]
+pub struct Model<F: Real> {
+    pub(crate) kinds: Vec<KindModel<F>>,
+    pub(crate) bounds: BoundsModel<F>,
+    pub(crate) noise: NoiseModel<F>,
+    /// Whether any kind carries a source.
+    pub(crate) carriers: bool,
+}
+
+impl<F: Real> Model<F> {
+    /// The model of `kinds` in `bounds` with `noise`.
+    pub fn new(kinds: &VehicleKinds, bounds: &WorldBounds, noise: &NoiseSettings) -> Self {
+        Model {
+            kinds: kinds.0.iter().map(KindModel::new).collect(),
+            bounds: BoundsModel::new(bounds),
+            noise: NoiseModel {
+                seed: noise.seed,
+                sensor: F::from_f64(noise.sensor),
+                motor: F::from_f64(noise.motor),
+            },
+            carriers: kinds.0.iter().any(|k| k.carries.is_some()),
+        }
+    }
+}
+
+/// Rebuilds [`Model`] when the kinds, the world or the noise settings have changed.
+pub(crate) fn refresh_model<F: Real>(
+    kinds: Res<VehicleKinds>,
+    bounds: Res<WorldBounds>,
+    noise: Res<NoiseSettings>,
+    mut model: ResMut<Model<F>>,
+) {
+    if kinds.is_changed() || bounds.is_changed() || noise.is_changed() {
+        *model = Model::new(&kinds, &bounds, &noise);
+    }
+}
+
+/// One active source as sensing reads it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct FieldTerm<F> {
+    pub(crate) x: F,
+    pub(crate) y: F,
+    pub(crate) amplitude: F,
+    pub(crate) shape: Shape<F>,
+}
+
+/// The sources that shine during this step, where they are now, per modality, in
+/// [`SourceId`] order: rebuilt by [`crate::SimSystems::Stimuli`] every tick from the source
+/// entities, so sources that move or switch need no state of their own.
+#[derive(Resource, Clone, Debug)]
+pub struct ActiveField<F: Real> {
+    pub(crate) by_modality: [Vec<FieldTerm<F>>; 4],
+    /// Every active source, in id order, for point agents (which climb the whole field).
+    pub(crate) all: Vec<FieldTerm<F>>,
+}
+
+impl<F: Real> Default for ActiveField<F> {
+    fn default() -> Self {
+        ActiveField {
+            by_modality: Default::default(),
+            all: Vec::new(),
+        }
+    }
+}
+
+impl<F: Real> ActiveField<F> {
+    /// The active sources of `modality`.
+    #[inline]
+    pub(crate) fn terms(&self, modality: Modality) -> &[FieldTerm<F>] {
+        &self.by_modality[modality.index()]
+    }
+}
+
+/// The scratch list [`update_field`] sorts sources in, kept between ticks.
+#[derive(Resource, Default)]
+pub(crate) struct SourceScratch(Vec<(SourceId, Modality, FieldTerm<f64>)>);
+
+/// Derives this step's [`ActiveField`] from the source entities: the sources that shine now
+/// (their [`ActiveWindow`], if any, holds the step), where they are now (their [`Motion`], and
+/// on a torus wrapped into the world, as vehicles are).
+pub(crate) fn update_field<F: Real>(
+    clock: Res<SimClock>,
+    bounds: Res<WorldBounds>,
+    sources: Query<(
+        &SourceId,
+        &SourceField,
+        &Modality,
+        &Motion,
+        Option<&ActiveWindow>,
+    )>,
+    mut scratch: ResMut<SourceScratch>,
+    mut field: ResMut<ActiveField<F>>,
+) {
+    let step = clock.step;
+    let scratch = &mut scratch.0;
+    scratch.clear();
+    for (id, src, modality, motion, window) in &sources {
+        if window.is_some_and(|w| !(w.from <= step && step < w.until)) {
+            continue;
+        }
+        let at = match motion {
+            Motion::Static => src.position,
+            moving => moving.position_at(src.position, step),
+        };
+        let at = bounds.wrap_point(at);
+        let term = FieldTerm {
+            x: at.x,
+            y: at.y,
+            amplitude: src.amplitude,
+            shape: src.shape.in_precision::<f64>(),
+        };
+        scratch.push((*id, *modality, term));
+    }
+    scratch.sort_by_key(|(id, _, _)| *id);
+    let field = &mut *field;
+    for terms in &mut field.by_modality {
+        terms.clear();
+    }
+    field.all.clear();
+    let f = F::from_f64;
+    for (_, modality, t) in scratch.iter() {
+        let term = FieldTerm {
+            x: f(t.x),
+            y: f(t.y),
+            amplitude: f(t.amplitude),
+            shape: match t.shape {
+                Shape::Gaussian { neg_sigma } => Shape::Gaussian {
+                    neg_sigma: f(neg_sigma),
+                },
+                Shape::InverseSquare { core2 } => Shape::InverseSquare { core2: f(core2) },
+            },
+        };
+        field.by_modality[modality.index()].push(term);
+        field.all.push(term);
+    }
+}

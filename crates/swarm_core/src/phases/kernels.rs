@@ -1,0 +1,387 @@
+//! The four phases of a vehicle's tick over one chunk of [`LANES`] vehicles of one kind,
+//! each written once, generic over the precision and (for readings) the sensor count.
+//!
+//! The arguments are arrays of components, straight from bevy's table columns or padded
+//! copies of a short last chunk. The loops run over all lanes with no dependence between
+//! them, so the compiler vectorises them at the width of the calling [`crate::SimdPath`], and a
+//! lane's result does not depend on which chunk, batch or thread it was computed in.
+
+// The kernels index several arrays of one length with one counter: the form the vectoriser
+// handles best.
+#![expect(
+    clippy::needless_range_loop,
+    reason = "lane loops index several arrays"
+)]
+
+use crate::bounds::{Boundary, near_image, reflect_coordinate, wrap_coordinate};
+use crate::components::{
+    AgentId, Heading, HeadingTrig, N_MOTORS, Position, SensorReadings, WheelSpeeds,
+};
+use crate::field::{Shape, gaussian, inverse_square};
+use crate::lanes::{Real, sin_cos_lanes};
+use crate::model::{
+    ActiveField, BoundsModel, KindModel, NoiseModel, ResponseModel, inhibitory, peaked, sigmoid,
+};
+use crate::mutual::MutualView;
+use crate::noise::{MOTOR_PAIR, agent_key, normal_pairs, widen};
+
+/// Vehicles per chunk: the lane count of the kernels' loops.
+pub(crate) const LANES: usize = 64;
+
+/// The world position of body-frame point `(px, py)` of a vehicle at `(x, y)` whose heading
+/// has sine `sin` and cosine `cos`: the seed's affine body transform, in the order `np.dot`
+/// sums it.
+#[inline(always)]
+pub(crate) fn body_to_world<F: Real>(x: F, y: F, sin: F, cos: F, px: F, py: F) -> (F, F) {
+    (cos * px + (-sin) * py + x, sin * px + cos * py + y)
+}
+
+/// What sensing needs besides the vehicles.
+pub(crate) struct SenseContext<'a, F: Real> {
+    /// This step's sources.
+    pub(crate) field: &'a ActiveField<F>,
+    /// The world.
+    pub(crate) bounds: BoundsModel<F>,
+    /// The carried sources, when any vehicle carries one.
+    pub(crate) mutual: Option<MutualView<'a>>,
+    /// Noise.
+    pub(crate) noise: NoiseModel<F>,
+    /// This step's noise key.
+    pub(crate) key: u64,
+}
+
+/// Lanes of one quantity per sensor or per motor: `[channel][lane]`.
+pub(crate) type ByChannel<F, const N: usize> = [[F; LANES]; N];
+
+/// Sense: every sensor of every lane reads the field of its modality from this tick's poses
+/// (and the sources other vehicles carry), times its gain, plus sensor noise. Returns the
+/// readings by sensor; [`store_readings`] writes them to the components.
+#[inline(always)]
+#[expect(clippy::too_many_arguments, reason = "one argument per column")]
+pub(crate) fn sense<F: Real, const S: usize>(
+    cx: &SenseContext<'_, F>,
+    kind: &KindModel<F>,
+    kind_index: usize,
+    ids: &[AgentId; LANES],
+    keys: Option<&NoiseKeys>,
+    live: usize,
+    pos: &[Position<F>; LANES],
+    trig: &[HeadingTrig<F>; LANES],
+) -> ByChannel<F, S> {
+    let b = &cx.bounds;
+    let torus = b.boundary == Boundary::Torus;
+    // The pose by coordinate, read once for all sensors.
+    let (mut x, mut y, mut sin, mut cos) = (
+        [F::ZERO; LANES],
+        [F::ZERO; LANES],
+        [F::ZERO; LANES],
+        [F::ZERO; LANES],
+    );
+    for i in 0..LANES {
+        (x[i], y[i], sin[i], cos[i]) = (pos[i].x, pos[i].y, trig[i].sin, trig[i].cos);
+    }
+    let mut readings = [[F::ZERO; LANES]; S];
+    for (k, acc) in readings.iter_mut().enumerate() {
+        let sensor = &kind.sensors[k];
+        let (mut wx, mut wy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+        for i in 0..LANES {
+            (wx[i], wy[i]) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
+        }
+        for term in cx.field.terms(sensor.modality) {
+            let mut d2 = [F::ZERO; LANES];
+            if torus {
+                for i in 0..LANES {
+                    let dx = near_image(wx[i] - term.x, b.size[0], b.half[0]);
+                    let dy = near_image(wy[i] - term.y, b.size[1], b.half[1]);
+                    d2[i] = dx * dx + dy * dy;
+                }
+            } else {
+                for i in 0..LANES {
+                    let (dx, dy) = (wx[i] - term.x, wy[i] - term.y);
+                    d2[i] = dx * dx + dy * dy;
+                }
+            }
+            let a = term.amplitude;
+            match term.shape {
+                Shape::Gaussian { neg_sigma } => {
+                    for i in 0..LANES {
+                        acc[i] += gaussian(a, neg_sigma, d2[i]);
+                    }
+                }
+                Shape::InverseSquare { core2 } => {
+                    for i in 0..LANES {
+                        acc[i] += inverse_square(a, core2, d2[i]);
+                    }
+                }
+            }
+        }
+        if let Some(m) = &cx.mutual {
+            m.add_lanes(kind_index, k, sensor.modality, &wx, &wy, ids, live, acc);
+        }
+        for v in acc.iter_mut() {
+            *v = sensor.gain * *v;
+        }
+    }
+    let sigma = cx.noise.sensor;
+    if sigma > F::ZERO
+        && let Some(keys) = keys
+    {
+        let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
+        for pair in 0..S.div_ceil(2) {
+            let (first, second) = (2 * pair, 2 * pair + 1);
+            normal_pairs(&keys.0, pair as u64, &mut a, &mut z);
+            for i in 0..LANES {
+                readings[first][i] += sigma * widen::<F>(a[i]);
+            }
+            if second < S {
+                for i in 0..LANES {
+                    readings[second][i] += sigma * widen::<F>(z[i]);
+                }
+            }
+        }
+    }
+    readings
+}
+
+/// Writes readings by sensor into the components.
+#[inline(always)]
+pub(crate) fn store_readings<F: Real, const S: usize>(
+    readings: &ByChannel<F, S>,
+    out: &mut [SensorReadings<F, S>; LANES],
+) {
+    for i in 0..LANES {
+        let mut row = [F::ZERO; S];
+        for k in 0..S {
+            row[k] = readings[k][i];
+        }
+        out[i].0 = row;
+    }
+}
+
+/// Reads the components' readings by sensor.
+#[inline(always)]
+pub(crate) fn load_readings<F: Real, const S: usize>(
+    readings: &[SensorReadings<F, S>; LANES],
+) -> ByChannel<F, S> {
+    let mut by_sensor = [[F::ZERO; LANES]; S];
+    for i in 0..LANES {
+        for k in 0..S {
+            by_sensor[k][i] = readings[i].0[k];
+        }
+    }
+    by_sensor
+}
+
+/// Each lane's noise key this step ([`agent_key`]), shared by sensing and acting.
+pub(crate) struct NoiseKeys([u64; LANES]);
+
+impl NoiseKeys {
+    /// The keys of `ids` in the step whose key is `key`, when `noisy`; `None` otherwise, when
+    /// nothing draws from them.
+    #[inline(always)]
+    pub(crate) fn new(key: u64, ids: &[AgentId; LANES], noisy: bool) -> Option<Self> {
+        if !noisy {
+            return None;
+        }
+        let mut keys = [0; LANES];
+        for i in 0..LANES {
+            keys[i] = agent_key(key, ids[i].0);
+        }
+        Some(NoiseKeys(keys))
+    }
+}
+
+/// What acting needs besides the vehicles.
+pub(crate) struct ActContext<F> {
+    /// Noise.
+    pub(crate) noise: NoiseModel<F>,
+    /// This step's noise key.
+    pub(crate) key: u64,
+}
+
+/// Act: the readings through the kind's wiring to the two motors, plus motor noise. Returns
+/// the drive by motor; [`store_wheels`] writes it to the components.
+#[inline(always)]
+pub(crate) fn act<F: Real, const S: usize>(
+    cx: &ActContext<F>,
+    kind: &KindModel<F>,
+    keys: Option<&NoiseKeys>,
+    readings: &ByChannel<F, S>,
+) -> ByChannel<F, N_MOTORS> {
+    let mut wheels = [[kind.bias[0]; LANES], [kind.bias[1]; LANES]];
+    for c in &kind.connections {
+        // `VehicleParams::check` keeps both in range; the clamps only spare the loop its
+        // bounds checks.
+        debug_assert!(c.sensor < S && c.motor < N_MOTORS);
+        let s = &readings[c.sensor.min(S.saturating_sub(1))];
+        let (w, weight) = (&mut wheels[c.motor % N_MOTORS], c.weight);
+        match c.response {
+            ResponseModel::Linear => {
+                for i in 0..LANES {
+                    w[i] += weight * s[i];
+                }
+            }
+            ResponseModel::Inhibitory { level } => {
+                for i in 0..LANES {
+                    w[i] += weight * inhibitory(level, s[i]);
+                }
+            }
+            ResponseModel::Sigmoid {
+                threshold,
+                neg_slope,
+            } => {
+                for i in 0..LANES {
+                    w[i] += weight * sigmoid(threshold, neg_slope, s[i]);
+                }
+            }
+            ResponseModel::Peaked { center, width } => {
+                for i in 0..LANES {
+                    w[i] += weight * peaked(center, width, s[i]);
+                }
+            }
+        }
+    }
+    let sigma = cx.noise.motor;
+    if sigma > F::ZERO
+        && let Some(keys) = keys
+    {
+        let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
+        normal_pairs(&keys.0, MOTOR_PAIR, &mut a, &mut z);
+        for i in 0..LANES {
+            wheels[0][i] += sigma * widen::<F>(a[i]);
+            wheels[1][i] += sigma * widen::<F>(z[i]);
+        }
+    }
+    wheels
+}
+
+/// Writes the drive by motor into the components.
+#[inline(always)]
+pub(crate) fn store_wheels<F: Real>(
+    wheels: &ByChannel<F, N_MOTORS>,
+    out: &mut [WheelSpeeds<F>; LANES],
+) {
+    for i in 0..LANES {
+        out[i].0 = [wheels[0][i], wheels[1][i]];
+    }
+}
+
+/// Reads the components' drive by motor.
+#[inline(always)]
+pub(crate) fn load_wheels<F: Real>(wheels: &[WheelSpeeds<F>; LANES]) -> ByChannel<F, N_MOTORS> {
+    let mut by_motor = [[F::ZERO; LANES]; N_MOTORS];
+    for i in 0..LANES {
+        [by_motor[0][i], by_motor[1][i]] = wheels[i].0;
+    }
+    by_motor
+}
+
+/// Integrate: the seed's Euler step, heading first, then the position along the new
+/// heading, whose sine and cosine are kept for the next step's sensing.
+#[inline(always)]
+pub(crate) fn integrate<F: Real>(
+    kind: &KindModel<F>,
+    wheels: &ByChannel<F, N_MOTORS>,
+    pos: &mut [Position<F>; LANES],
+    heading: &mut [Heading<F>; LANES],
+    trig: &mut [HeadingTrig<F>; LANES],
+) {
+    let [left, right] = wheels;
+    let mut forward = [F::ZERO; LANES];
+    let mut h = [F::ZERO; LANES];
+    for i in 0..LANES {
+        forward[i] = kind.ratio * (right[i] + left[i]);
+        let turn = kind.ratio * (right[i] - left[i]);
+        h[i] = heading[i].0 + kind.heading_step * turn;
+        heading[i].0 = h[i];
+    }
+    let (mut sin, mut cos) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+    sin_cos_lanes(&h, &mut sin, &mut cos);
+    for i in 0..LANES {
+        trig[i] = HeadingTrig {
+            sin: sin[i],
+            cos: cos[i],
+        };
+        pos[i].x += kind.position_step * forward[i] * cos[i];
+        pos[i].y += kind.position_step * forward[i] * sin[i];
+    }
+}
+
+/// The edge rule on positions alone; returns, per lane, 1 where a wall reflected the x
+/// coordinate, 2 where it reflected y (3 for both), 0 elsewhere.
+#[inline(always)]
+pub(crate) fn bound_positions<F: Real, const L: usize>(
+    b: &BoundsModel<F>,
+    pos: &mut [Position<F>; L],
+) -> [u8; L] {
+    let ([x0, y0], [x1, y1]) = (b.min, b.max);
+    let mut flips = [0u8; L];
+    match b.boundary {
+        Boundary::SeedJump => {
+            let jump = |v: F, lo: F, hi: F| {
+                if v < lo {
+                    hi
+                } else if v > hi {
+                    lo
+                } else {
+                    v
+                }
+            };
+            for p in pos.iter_mut() {
+                p.x = jump(p.x, x0, x1);
+                p.y = jump(p.y, y0, y1);
+            }
+        }
+        Boundary::Torus => {
+            for p in pos.iter_mut() {
+                if !(p.x >= x0 && p.x < x1 && p.y >= y0 && p.y < y1) {
+                    p.x = wrap_coordinate(p.x, x0, x1);
+                    p.y = wrap_coordinate(p.y, y0, y1);
+                }
+            }
+        }
+        Boundary::Reflect => {
+            for (p, flip) in pos.iter_mut().zip(&mut flips) {
+                if p.x < x0 || p.x > x1 {
+                    p.x = reflect_coordinate(p.x, x0, x1);
+                    *flip |= 1;
+                }
+                if p.y < y0 || p.y > y1 {
+                    p.y = reflect_coordinate(p.y, y0, y1);
+                    *flip |= 2;
+                }
+            }
+        }
+        Boundary::Open => {}
+    }
+    flips
+}
+
+/// Boundary: the edge rule; a reflecting wall also mirrors the heading (`π − θ` off a wall
+/// across x, `−θ` off one across y), and the cached sine and cosine follow it.
+#[inline(always)]
+pub(crate) fn boundary<F: Real>(
+    b: &BoundsModel<F>,
+    pos: &mut [Position<F>; LANES],
+    heading: &mut [Heading<F>; LANES],
+    trig: &mut [HeadingTrig<F>; LANES],
+) {
+    let flips = bound_positions(b, pos);
+    if b.boundary != Boundary::Reflect {
+        return;
+    }
+    let pi = F::from_f64(std::f64::consts::PI);
+    for i in 0..LANES {
+        if flips[i] != 0 {
+            let mut h = heading[i].0;
+            if flips[i] & 1 != 0 {
+                h = pi - h;
+            }
+            if flips[i] & 2 != 0 {
+                h = -h;
+            }
+            heading[i].0 = h;
+            trig[i] = HeadingTrig::of(h);
+        }
+    }
+}
