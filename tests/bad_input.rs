@@ -237,6 +237,23 @@ fn bad_flags_exit_2() {
     assert_eq!(out.status.code(), Some(2));
     let out = swarm(["frobnicate"]);
     assert_eq!(out.status.code(), Some(2));
+    // A SIMD path is refused by name, before anything is written.
+    let dir = TempDir::new("simd-flag");
+    let out = swarm([
+        "run".as_ref(),
+        scenario("seed_2b.ron").as_os_str(),
+        "--simd".as_ref(),
+        "sse9".as_ref(),
+        "--out".as_ref(),
+        dir.join("out").as_os_str(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        stderr(&out).contains("unknown SIMD path \"sse9\""),
+        "{}",
+        stderr(&out)
+    );
+    assert!(!dir.join("out").exists());
 }
 
 #[test]

@@ -6,7 +6,7 @@
 use glam::DVec2;
 use swarm_core::{
     AgentBody, AgentState, Boundary, FieldShape, MAX_SENSORS, Pose, Response, SimConfig, SimState,
-    WorldBounds, agent_key, normal_pair, step_key,
+    WorldBounds, normal_pair, step_key,
 };
 
 /// The field of one source of `shape` and `amplitude` at squared distance `d2`.
@@ -137,8 +137,7 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
                         }
                         readings[i] = sensor.gain * value;
                         if config.noise.sensor > 0.0 {
-                            let (z0, z1) =
-                                normal_pair::<f64>(agent_key(key, a.id.0), (i / 2) as u64);
+                            let (z0, z1) = normal_pair::<f64>(key, a.id.0, (i / 2) as u64);
                             readings[i] += config.noise.sensor * [z0, z1][i % 2];
                         }
                     }
@@ -148,7 +147,7 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
                             conn.weight * response(conn.response, readings[conn.sensor]);
                     }
                     if config.noise.motor > 0.0 {
-                        let (z0, z1) = normal_pair::<f64>(agent_key(key, a.id.0), 2);
+                        let (z0, z1) = normal_pair::<f64>(key, a.id.0, 2);
                         wheels[0] += config.noise.motor * z0;
                         wheels[1] += config.noise.motor * z1;
                     }

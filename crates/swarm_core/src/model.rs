@@ -158,14 +158,6 @@ pub(crate) struct NoiseModel<F> {
     pub(crate) motor: F,
 }
 
-impl<F: Real> NoiseModel<F> {
-    /// Whether any channel is noisy.
-    #[inline]
-    pub(crate) fn noisy(&self) -> bool {
-        self.sensor > F::ZERO || self.motor > F::ZERO
-    }
-}
-
 /// The kinds, the world and the noise in the working precision `F`: derived from
 /// [`VehicleKinds`], [`WorldBounds`] and [`NoiseSettings`], and rebuilt in
 /// [`crate::SimSystems::Stimuli`] whenever one of them changes.

@@ -2,10 +2,10 @@
 //! them, so noise needs no state, does not depend on thread count or on the order agents are
 //! stored in, and resumes exactly.
 //!
-//! Each (seed, step) gets a key once per tick ([`step_key`]); each agent mixes its id into it
-//! once per tick ([`agent_key`]), and each pair of channels draws one 64-bit word from that
-//! key, whose two 24-bit fields Box–Muller turns into two independent standard normal
-//! deviates ([`normal_pair`]). Everything is integer mixing and the lane functions of
+//! Each (seed, step) gets a key once per tick ([`step_key`]), and each pair of channels of each
+//! agent draws one 64-bit word from it, the key's [`splitmix64`] with the agent and the pair,
+//! whose two 24-bit fields Box–Muller turns into two independent standard normal deviates
+//! ([`normal_pair`]). Everything is integer mixing and the lane functions of
 //! [`crate::lanes`], so a loop over lanes vectorises and every SIMD path gives the same bits.
 //!
 //! The deviates are computed in f32 whatever the working precision, and widened: 24 bits are
@@ -14,6 +14,7 @@
 //! same noise. The 24-bit uniforms bound a deviate at 5.8σ: a draw beyond that has
 //! probability 8e-9.
 
+use crate::components::AgentId;
 use crate::lanes::Real;
 
 /// The first pair of channels of the motors: sensors use pairs 0 and 1 (sensor `k` takes
@@ -35,20 +36,12 @@ pub fn step_key(seed: u64, step: u64) -> u64 {
     splitmix64(seed ^ splitmix64(step ^ 0x004e_4f49_5345))
 }
 
-/// The key of agent `agent` in the step whose [`step_key`] is `key`.
+/// The word that channel pair `pair` of agent `agent` draws in the step whose [`step_key`] is
+/// `key`: [`splitmix64`] of the key with the agent in the high half and the pair in the low
+/// half, distinct for every (agent, pair) as SplitMix64's counters are.
 #[inline(always)]
-pub fn agent_key(key: u64, agent: u32) -> u64 {
-    splitmix64(key ^ u64::from(agent).wrapping_mul(0xd1b5_4a32_d192_ed03))
-}
-
-/// The word of channel pair `pair` of the agent whose [`agent_key`] is `key`: one
-/// multiply-xorshift of the key and the pair's odd constant. The key is already a full hash of
-/// the seed, the step and the agent, so one round suffices to decorrelate its pairs.
-#[inline(always)]
-fn pair_word(key: u64, pair: u64) -> u64 {
-    let z = key ^ (2 * pair + 1).wrapping_mul(0x9e37_79b9_7f4a_7c15);
-    let z = (z ^ (z >> 32)).wrapping_mul(0xd6e8_feb8_6659_fd93);
-    z ^ (z >> 32)
+fn word(key: u64, agent: u32, pair: u64) -> u64 {
+    splitmix64(key ^ ((u64::from(agent) << 32) | pair))
 }
 
 /// The Box–Muller inputs of one 64-bit word: a uniform in (0, 1] from its high 24 bits,
@@ -80,11 +73,11 @@ fn box_muller(u1: f32, rest: f32, quadrant: u32) -> (f32, f32) {
     (radius * cos, radius * sin)
 }
 
-/// Two independent standard normal deviates for channel pair `pair` of the agent whose
-/// [`agent_key`] is `key`, computed in f32 and given in `F`.
+/// Two independent standard normal deviates for channel pair `pair` of agent `agent` in the
+/// step whose [`step_key`] is `key`, computed in f32 and given in `F`.
 #[inline(always)]
-pub fn normal_pair<F: Real>(key: u64, pair: u64) -> (F, F) {
-    let (u1, rest, quadrant) = draw(pair_word(key, pair));
+pub fn normal_pair<F: Real>(key: u64, agent: u32, pair: u64) -> (F, F) {
+    let (u1, rest, quadrant) = draw(word(key, agent, pair));
     let (a, b) = box_muller(u1, rest, quadrant);
     (widen(a), widen(b))
 }
@@ -101,14 +94,15 @@ pub(crate) fn widen<F: Real>(v: f32) -> F {
 /// then sixteen f32 lanes on AVX-512) instead of both at the widest type's.
 #[inline(always)]
 pub(crate) fn normal_pairs<const L: usize>(
-    keys: &[u64; L],
+    key: u64,
+    agents: &[AgentId; L],
     pair: u64,
     first: &mut [f32; L],
     second: &mut [f32; L],
 ) {
     let (mut u1, mut rest, mut quadrant) = ([0f32; L], [0f32; L], [0u32; L]);
     for i in 0..L {
-        (u1[i], rest[i], quadrant[i]) = draw(pair_word(keys[i], pair));
+        (u1[i], rest[i], quadrant[i]) = draw(word(key, agents[i].0, pair));
     }
     for i in 0..L {
         (first[i], second[i]) = box_muller(u1[i], rest[i], quadrant[i]);
@@ -123,8 +117,8 @@ mod tests {
         let n = 200_000;
         let mut xs = Vec::with_capacity(n);
         for k in 0..n / 2 {
-            let key = agent_key(step_key(7, (k / 1000) as u64), (k % 1000) as u32);
-            let (a, b) = normal_pair::<F>(key, (k % 3) as u64);
+            let key = step_key(7, (k / 1000) as u64);
+            let (a, b) = normal_pair::<F>(key, (k % 1000) as u32, (k % 3) as u64);
             xs.push(a.to_f64());
             xs.push(b.to_f64());
         }
@@ -149,7 +143,7 @@ mod tests {
     #[test]
     fn deviates_are_keyed_by_every_input() {
         let key = step_key(7, 4);
-        let d = |key, agent, pair| normal_pair::<f64>(agent_key(key, agent), pair);
+        let d = |key, agent, pair| normal_pair::<f64>(key, agent, pair);
         assert_eq!(d(key, 3, 1), d(key, 3, 1));
         assert_ne!(d(key, 3, 1), d(key, 3, 2));
         assert_ne!(d(key, 3, 1), d(key, 4, 1));
@@ -157,19 +151,20 @@ mod tests {
         assert_ne!(d(key, 3, 1), d(step_key(7, 5), 3, 1));
         // Both precisions draw the same deviates.
         let (a, b) = d(key, 3, 1);
-        let (a32, b32) = normal_pair::<f32>(agent_key(key, 3), 1);
+        let (a32, b32) = normal_pair::<f32>(key, 3, 1);
         assert_eq!((a, b), (f64::from(a32), f64::from(b32)));
     }
 
     #[test]
     fn the_lane_form_gives_the_bits_of_the_element_form() {
-        let keys: [u64; 64] = std::array::from_fn(|i| agent_key(step_key(3, 9), i as u32));
+        let key = step_key(3, 9);
+        let agents: [AgentId; 64] = std::array::from_fn(|i| AgentId(7 * i as u32));
         for pair in 0..3 {
             let (mut a, mut b) = ([0.0; 64], [0.0; 64]);
-            normal_pairs(&keys, pair, &mut a, &mut b);
+            normal_pairs(key, &agents, pair, &mut a, &mut b);
             for i in 0..64 {
                 let lanes = (widen::<f64>(a[i]), widen::<f64>(b[i]));
-                assert_eq!(lanes, normal_pair::<f64>(keys[i], pair));
+                assert_eq!(lanes, normal_pair::<f64>(key, agents[i].0, pair));
             }
         }
     }

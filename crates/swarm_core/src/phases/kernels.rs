@@ -23,7 +23,7 @@ use crate::model::{
     ActiveField, BoundsModel, KindModel, NoiseModel, ResponseModel, inhibitory, peaked, sigmoid,
 };
 use crate::mutual::MutualView;
-use crate::noise::{MOTOR_PAIR, agent_key, normal_pairs, widen};
+use crate::noise::{MOTOR_PAIR, normal_pairs, widen};
 
 /// Vehicles per chunk: the lane count of the kernels' loops.
 pub(crate) const LANES: usize = 64;
@@ -57,13 +57,11 @@ pub(crate) type ByChannel<F, const N: usize> = [[F; LANES]; N];
 /// (and the sources other vehicles carry), times its gain, plus sensor noise. Returns the
 /// readings by sensor; [`store_readings`] writes them to the components.
 #[inline(always)]
-#[expect(clippy::too_many_arguments, reason = "one argument per column")]
 pub(crate) fn sense<F: Real, const S: usize>(
     cx: &SenseContext<'_, F>,
     kind: &KindModel<F>,
     kind_index: usize,
     ids: &[AgentId; LANES],
-    keys: Option<&NoiseKeys>,
     live: usize,
     pos: &[Position<F>; LANES],
     trig: &[HeadingTrig<F>; LANES],
@@ -123,13 +121,11 @@ pub(crate) fn sense<F: Real, const S: usize>(
         }
     }
     let sigma = cx.noise.sensor;
-    if sigma > F::ZERO
-        && let Some(keys) = keys
-    {
+    if sigma > F::ZERO {
         let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
         for pair in 0..S.div_ceil(2) {
             let (first, second) = (2 * pair, 2 * pair + 1);
-            normal_pairs(&keys.0, pair as u64, &mut a, &mut z);
+            normal_pairs(cx.key, ids, pair as u64, &mut a, &mut z);
             for i in 0..LANES {
                 readings[first][i] += sigma * widen::<F>(a[i]);
             }
@@ -172,25 +168,6 @@ pub(crate) fn load_readings<F: Real, const S: usize>(
     by_sensor
 }
 
-/// Each lane's noise key this step ([`agent_key`]), shared by sensing and acting.
-pub(crate) struct NoiseKeys([u64; LANES]);
-
-impl NoiseKeys {
-    /// The keys of `ids` in the step whose key is `key`, when `noisy`; `None` otherwise, when
-    /// nothing draws from them.
-    #[inline(always)]
-    pub(crate) fn new(key: u64, ids: &[AgentId; LANES], noisy: bool) -> Option<Self> {
-        if !noisy {
-            return None;
-        }
-        let mut keys = [0; LANES];
-        for i in 0..LANES {
-            keys[i] = agent_key(key, ids[i].0);
-        }
-        Some(NoiseKeys(keys))
-    }
-}
-
 /// What acting needs besides the vehicles.
 pub(crate) struct ActContext<F> {
     /// Noise.
@@ -205,7 +182,7 @@ pub(crate) struct ActContext<F> {
 pub(crate) fn act<F: Real, const S: usize>(
     cx: &ActContext<F>,
     kind: &KindModel<F>,
-    keys: Option<&NoiseKeys>,
+    ids: &[AgentId; LANES],
     readings: &ByChannel<F, S>,
 ) -> ByChannel<F, N_MOTORS> {
     let mut wheels = [[kind.bias[0]; LANES], [kind.bias[1]; LANES]];
@@ -242,11 +219,9 @@ pub(crate) fn act<F: Real, const S: usize>(
         }
     }
     let sigma = cx.noise.motor;
-    if sigma > F::ZERO
-        && let Some(keys) = keys
-    {
+    if sigma > F::ZERO {
         let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
-        normal_pairs(&keys.0, MOTOR_PAIR, &mut a, &mut z);
+        normal_pairs(cx.key, ids, MOTOR_PAIR, &mut a, &mut z);
         for i in 0..LANES {
             wheels[0][i] += sigma * widen::<F>(a[i]);
             wheels[1][i] += sigma * widen::<F>(z[i]);

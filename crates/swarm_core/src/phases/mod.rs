@@ -32,7 +32,7 @@ use crate::model::{ActiveField, Model};
 use crate::mutual::{MutualField, MutualView};
 use crate::noise::step_key;
 use crate::parallel::Parallelism;
-use kernels::{ActContext, NoiseKeys, SenseContext};
+use kernels::{ActContext, SenseContext};
 
 /// The SIMD path the kernels run on, detected from the CPU when the simulation is built.
 #[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
@@ -357,9 +357,8 @@ fn fused<F: Real, const S: usize>(
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
         for_chunks!(range; ids: ref, pos: mut, heading: mut, trig: mut, readings: mut, wheels: mut; |live| {
-            let keys = NoiseKeys::new(sense.key, ids, sense.noise.noisy());
-            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, keys.as_ref(), live, pos, trig);
-            let by_motor = kernels::act::<F, S>(act, kind, keys.as_ref(), &by_sensor);
+            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig);
+            let by_motor = kernels::act::<F, S>(act, kind, ids, &by_sensor);
             if keep {
                 kernels::store_readings(&by_sensor, readings);
                 kernels::store_wheels(&by_motor, wheels);
@@ -407,8 +406,7 @@ fn sense_slices<F: Real, const S: usize>(
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
         for_chunks!(range; ids: ref, pos: ref, trig: ref, readings: mut; |live| {
-            let keys = NoiseKeys::new(sense.key, ids, sense.noise.sensor > F::ZERO);
-            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, keys.as_ref(), live, pos, trig);
+            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig);
             kernels::store_readings(&by_sensor, readings);
         });
     }
@@ -447,9 +445,8 @@ fn drive_slices<F: Real, const S: usize>(
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
         for_chunks!(range; ids: ref, readings: ref, wheels: mut; |_live| {
-            let keys = NoiseKeys::new(act.key, ids, act.noise.motor > F::ZERO);
             let by_sensor = kernels::load_readings(readings);
-            let by_motor = kernels::act::<F, S>(act, kind, keys.as_ref(), &by_sensor);
+            let by_motor = kernels::act::<F, S>(act, kind, ids, &by_sensor);
             kernels::store_wheels(&by_motor, wheels);
         });
     }
