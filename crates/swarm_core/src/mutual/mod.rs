@@ -117,9 +117,10 @@ impl MutualField {
             if group.modality != modality {
                 continue;
             }
+            let shape = group.shape.in_precision::<f64>();
             let value_at = |e: &Emitter| {
                 let d = bounds.offset(e.position, at);
-                shape_value(group.shape, e.amplitude, d.x * d.x + d.y * d.y)
+                shape.value(e.amplitude, d.x * d.x + d.y * d.y)
             };
             match &group.grid {
                 // The vehicle's own contribution is taken off by the caller, from
