@@ -164,6 +164,46 @@ fn fused_and_split_phases_leave_the_same_readings_and_wheels() {
     }
 }
 
+/// Noise is added by the same arithmetic that runs without it: noise far below the last bit
+/// of every reading and wheel speed (1e-300 in f64, 1e-30 in f32) leaves every scenario's
+/// poses bit for bit as they are without noise, while noise of 1e-3 moves them wherever there
+/// is a wheeled vehicle (gradient followers have no noisy channel).
+#[test]
+fn vanishing_noise_changes_no_bits() {
+    for name in scenario_names() {
+        let s = capped(&name, 500);
+        if s.config.noise.sensor > 0.0 || s.config.noise.motor > 0.0 {
+            continue;
+        }
+        let wheeled = s
+            .initial_state()
+            .agents
+            .iter()
+            .any(|a| matches!(a.body, swarm_core::AgentBody::Vehicle(_)));
+        for (precision, tiny) in [(Precision::F64, 1e-300), (Precision::F32, 1e-30)] {
+            let run = |amplitude: f64| {
+                let mut config = s.config.clone();
+                config.precision = precision;
+                config.noise.sensor = amplitude;
+                config.noise.motor = amplitude;
+                let mut sim = Simulation::new(config, s.initial_state());
+                sim.run(30);
+                sim.poses()
+            };
+            let quiet = run(0.0);
+            assert!(
+                run(tiny) == quiet,
+                "{name} {precision:?}: noise {tiny:e} moved a vehicle"
+            );
+            assert_eq!(
+                run(1e-3) != quiet,
+                wheeled,
+                "{name} {precision:?}: noise 1e-3 should move exactly the wheeled vehicles"
+            );
+        }
+    }
+}
+
 /// Every vehicle's readings (two sensors) and wheel speeds as last written, in id order.
 fn signals(sim: &mut Simulation, precision: Precision) -> Vec<[f64; 4]> {
     use swarm_core::{Real, SensorReadings, WheelSpeeds};
