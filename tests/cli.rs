@@ -252,7 +252,14 @@ fn interrupt_with(signal: &str) -> (Option<i32>, serde_json::Value, String) {
             "--out",
             out.to_str().unwrap(),
         ])
-        .args(["--steps", "100000000", "--record-every", "10", "-q"])
+        .args([
+            "--steps",
+            "100000000",
+            "--record-every",
+            "10",
+            "--no-space-check",
+            "-q",
+        ])
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
         .spawn()

@@ -3,10 +3,9 @@
 
 use std::fs;
 use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
-use std::time::{Duration, Instant};
+use std::process::{Command, Stdio};
 
-use crate::util::{TempDir, scenario, stderr, swarm, swarm_ok};
+use crate::util::{TempDir, kill, scenario, spawn, stderr, swarm, swarm_ok, wait_until};
 
 /// The run every test here makes: 1,000 vehicles, trajectory every 10 steps, small frames
 /// every 50 steps and a GIF of them.
@@ -35,33 +34,8 @@ fn run_args(out: &Path, extra: &[&str]) -> Vec<String> {
     args
 }
 
-fn spawn(args: &[String]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_swarm"))
-        .args(args)
-        .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .unwrap()
-}
-
-fn wait_until(what: &str, mut ok: impl FnMut() -> bool) {
-    let deadline = Instant::now() + Duration::from_secs(120);
-    while !ok() {
-        assert!(Instant::now() < deadline, "timed out waiting for {what}");
-        std::thread::sleep(Duration::from_millis(10));
-    }
-}
-
 fn size(path: &Path) -> u64 {
     fs::metadata(path).map_or(0, |m| m.len())
-}
-
-fn kill(child: &Child, signal: &str) {
-    let status = Command::new("kill")
-        .args([signal, &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
 }
 
 /// Every output file of a run except its manifest (whose timings differ), by relative path.
@@ -262,6 +236,8 @@ fn a_full_disk_stops_the_run_and_leaves_a_usable_checkpoint() {
             "10".to_string(),
             "--checkpoint-every".to_string(),
             "20".to_string(),
+            // The estimate would refuse this run up front; this test is of the disk filling.
+            "--no-space-check".to_string(),
             "-q".to_string(),
         ]
     };

@@ -246,9 +246,13 @@ fn the_same_sweep_on_slurm_gives_the_same_bytes() {
     let dir = TempDir::new("sweep-slurm");
     let local = dir.join("local");
     assert!(run_sweep(&local, &["-q"]).status.success());
-    let on_slurm = dir.join("slurm");
+    // A directory name a shell would split or expand: the job script quotes it, and the log
+    // path goes to sbatch as an argument.
+    let on_slurm = dir.join("on slurm, it's $(touch pwned)");
     let res = run_sweep(&on_slurm, &["--slurm", "--wait", "--throttle", "8"]);
     assert!(res.status.success(), "{}", stderr(&res));
+    assert!(on_slurm.join("logs").join("0.log").exists(), "no task log");
+    assert!(!dir.path().join("pwned").exists() && !Path::new("pwned").exists());
     assert!(stderr(&res).contains("Slurm array job"), "{}", stderr(&res));
     // The files the tasks wrote, not the job states, are what is checked.
     assert_same_outputs(&local, &on_slurm);

@@ -8,6 +8,8 @@ mod behaviour;
 mod cli;
 mod engine;
 mod extend;
+mod fuzz_cli;
+mod hostile;
 mod mutual;
 mod oracle;
 mod precision;

@@ -18,8 +18,11 @@ pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 const MAGIC: &[u8; 8] = b"SWARMCKP";
 
+/// The largest checkpoint read: far above what the vehicle limit allows.
+const MAX_CHECKPOINT_BYTES: u64 = 64 << 30;
+
 /// The format version; a checkpoint of another version is refused.
-pub const FORMAT_VERSION: u32 = 2;
+pub const FORMAT_VERSION: u32 = 3;
 
 /// The effective settings of a run: everything the original command decided.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -53,6 +56,8 @@ pub struct RunPlan {
 /// A whole checkpoint.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Checkpoint {
+    /// The run it belongs to: `run_id` of its `run.json`.
+    pub run_id: String,
     /// The sha256 of `scenario.ron` in the output directory.
     pub scenario_sha256: String,
     /// The run's settings.
@@ -61,6 +66,8 @@ pub struct Checkpoint {
     pub state: SimState,
     /// The bytes of `trajectory.csv` that belong to steps up to the checkpoint.
     pub trajectory_len: u64,
+    /// The xxh3 of those bytes.
+    pub trajectory_xxh3: u64,
     /// The frames so far and the trail layer.
     pub frames: Option<FramesCheckpoint>,
     /// Seconds spent simulating up to the checkpoint.
@@ -90,8 +97,7 @@ impl Checkpoint {
     /// Reads and verifies `dir/checkpoint.bin`.
     pub fn read(dir: &Path) -> Result<Self> {
         let path = dir.join(CHECKPOINT_FILE);
-        let bytes =
-            std::fs::read(&path).with_context(|| format!("cannot read {}", path.display()))?;
+        let bytes = crate::guard::read_regular(&path, MAX_CHECKPOINT_BYTES)?;
         let damaged = |why: &str| {
             anyhow::anyhow!(
                 "{} is damaged: {why}; it cannot be resumed from",
@@ -132,6 +138,8 @@ mod tests {
             heading: 7.5,
         };
         Checkpoint {
+            run_id: "0123456789abcdef".to_string(),
+            trajectory_xxh3: 7,
             scenario_sha256: "ab".repeat(32),
             plan: RunPlan {
                 scenario_file: "s.ron".into(),

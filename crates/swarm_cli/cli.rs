@@ -51,6 +51,9 @@ pub enum Command {
         /// Image size as WIDTHxHEIGHT.
         #[arg(long, default_value = "1200x700", value_parser = parse_size)]
         size: (u32, u32),
+        /// Replace the file given with -o when it exists.
+        #[arg(long)]
+        force: bool,
     },
     /// Run a parameter sweep: locally in parallel, or as a Slurm array job with --slurm.
     Sweep(SweepArgs),
@@ -160,6 +163,9 @@ pub struct RunArgs {
     /// The most vehicles a scenario may hold.
     #[arg(long, default_value_t = swarm_scenario::DEFAULT_MAX_VEHICLES)]
     pub max_vehicles: u64,
+    /// Run even when the estimated size of the outputs exceeds the free disk space.
+    #[arg(long)]
+    pub no_space_check: bool,
 }
 
 /// Arguments of `swarm sweep`.
@@ -261,7 +267,8 @@ pub fn dispatch(cli: Cli) -> Result<ExitCode> {
             run_dir,
             output,
             size,
-        } => crate::plot::plot(&run_dir, output.as_deref(), size, verbosity),
+            force,
+        } => crate::plot::plot(&run_dir, output.as_deref(), size, force, verbosity),
         Command::Sweep(args) => match args.action {
             Some(SweepAction::Collect(opts)) => crate::sweep::collect(&opts, verbosity),
             None => {

@@ -19,6 +19,7 @@ use swarm_scenario::{RenderStyle, Scenario};
 
 use crate::cli::RunArgs;
 use crate::output::write_atomic;
+use crate::signals::StopSignal;
 
 /// Frames per second written into animations.
 const ANIMATION_FPS: u32 = 20;
@@ -62,7 +63,7 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
         .map_or_else(|| "swarm".to_string(), |s| s.to_string_lossy().into_owned());
     for (flag, path) in [("--gif", &args.gif), ("--mp4", &args.mp4)] {
         if let Some(path) = path {
-            check_file_target(flag, path)?;
+            check_file_target(flag, path, out_dir)?;
         }
     }
     if args.mp4.is_some() {
@@ -92,7 +93,7 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
     }))
 }
 
-fn check_file_target(flag: &str, path: &Path) -> Result<()> {
+fn check_file_target(flag: &str, path: &Path, out_dir: &Path) -> Result<()> {
     if path.is_dir() {
         bail!("{flag} {} is a directory; give a file name", path.display());
     }
@@ -100,7 +101,9 @@ fn check_file_target(flag: &str, path: &Path) -> Result<()> {
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
         .unwrap_or(Path::new("."));
-    if !parent.is_dir() {
+    // The output directory is created by the run itself.
+    let in_out_dir = std::path::absolute(parent).is_ok_and(|p| p == out_dir);
+    if !parent.is_dir() && !in_out_dir {
         bail!(
             "{flag} {}: directory {} does not exist",
             path.display(),
@@ -122,25 +125,6 @@ pub fn check_ffmpeg() -> Result<()> {
         bail!(
             "--mp4 needs ffmpeg, which was not found on PATH; install it (for example `apt-get install ffmpeg`) or use --gif instead"
         );
-    }
-    Ok(())
-}
-
-/// Removes what an earlier run left in a frames directory (used with `--force`).
-pub fn clear_old_frames(dir: &Path) -> Result<()> {
-    let Ok(entries) = fs::read_dir(dir) else {
-        return Ok(());
-    };
-    for entry in entries.flatten() {
-        let name = entry.file_name();
-        let name = name.to_string_lossy();
-        let ours = (name.starts_with("frame_") && name.ends_with(".png"))
-            || name == "frames.json"
-            || (name.starts_with('.') && name.ends_with(".tmp"));
-        if ours && entry.path().is_file() {
-            fs::remove_file(entry.path())
-                .with_context(|| format!("cannot remove {}", entry.path().display()))?;
-        }
     }
     Ok(())
 }
@@ -190,7 +174,9 @@ fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp"));
-    let res = fs::write(&tmp, bytes).and_then(|()| fs::rename(&tmp, path));
+    let res = crate::guard::fresh_file(&tmp)
+        .and_then(|mut f| f.write_all(bytes))
+        .and_then(|()| fs::rename(&tmp, path));
     if let Err(e) = res {
         let _ = fs::remove_file(&tmp);
         return Err(e).with_context(|| format!("cannot write {}", path.display()));
@@ -264,6 +250,19 @@ impl FrameWriter {
         };
         match resume {
             Some(saved) => {
+                // A frame listed but gone would leave a hole in the animation.
+                if let Some(gone) = saved
+                    .listed
+                    .iter()
+                    .find(|f| !plan.dir.join(&f.file).is_file())
+                {
+                    bail!(
+                        "frame {} (step {}) was written before the checkpoint but is no longer in {}; the run cannot be resumed without it (start it again with --force)",
+                        gone.file,
+                        gone.step,
+                        plan.dir.display()
+                    );
+                }
                 writer.listed = saved.listed.clone();
                 writer.submitted = saved.listed.len();
             }
@@ -398,9 +397,11 @@ fn tmp_beside(path: &Path, suffix: &str) -> PathBuf {
 fn each_frame(
     dir: &Path,
     listed: &[FrameEntry],
+    stop: &StopSignal,
     mut sink: impl FnMut(image::RgbImage) -> Result<()>,
 ) -> Result<()> {
     for chunk in listed.chunks(16) {
+        stop.check()?;
         let images: Vec<Result<image::RgbImage>> = chunk
             .par_iter()
             .map(|f| {
@@ -417,8 +418,9 @@ fn each_frame(
     Ok(())
 }
 
-/// Writes the GIF and MP4 of `plan` from the frames on disk.
-pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry]) -> Result<()> {
+/// Writes the GIF and MP4 of `plan` from the frames on disk. A signal stops it between
+/// frames with [`crate::signals::Stopped`], leaving no partial file.
+pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry], stop: &StopSignal) -> Result<()> {
     let (w, h) = (plan.settings.width, plan.settings.height);
     if let Some(path) = &plan.gif {
         let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {
@@ -426,11 +428,12 @@ pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry]) -> Result<()> {
         };
         let tmp = tmp_beside(path, "");
         let res = (|| -> Result<()> {
-            let file = fs::File::create(&tmp)
+            let file = crate::guard::fresh_file(&tmp)
                 .with_context(|| format!("cannot create {}", tmp.display()))?;
             let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])?;
             encoder.set_repeat(gif::Repeat::Infinite)?;
             for chunk in listed.chunks(16) {
+                stop.check()?;
                 // Quantising is the slow part, so it runs in parallel; frames go out in order.
                 let frames: Vec<Result<gif::Frame<'static>>> = chunk
                     .par_iter()
@@ -462,6 +465,12 @@ pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry]) -> Result<()> {
     if let Some(path) = &plan.mp4 {
         check_ffmpeg()?;
         let tmp = tmp_beside(path, ".mp4");
+        // ffmpeg opens the name itself, so nothing may be there for it to write through.
+        if let Err(e) = fs::remove_file(&tmp)
+            && e.kind() != std::io::ErrorKind::NotFound
+        {
+            return Err(e).with_context(|| format!("cannot remove {}", tmp.display()));
+        }
         let mut child = Command::new("ffmpeg")
             .args([
                 "-y",
@@ -495,7 +504,7 @@ pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry]) -> Result<()> {
             .spawn()
             .context("cannot start ffmpeg")?;
         let piped = match child.stdin.take() {
-            Some(mut stdin) => each_frame(&plan.dir, listed, |img| {
+            Some(mut stdin) => each_frame(&plan.dir, listed, stop, |img| {
                 stdin
                     .write_all(img.as_raw())
                     .context("ffmpeg stopped accepting frames")
@@ -505,6 +514,8 @@ pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry]) -> Result<()> {
         let status = child.wait().context("cannot wait for ffmpeg")?;
         if piped.is_err() || !status.success() {
             let _ = fs::remove_file(&tmp);
+            // ffmpeg shares the terminal's Ctrl-C, so a failure then is the signal's.
+            stop.check()?;
             piped?;
             bail!("ffmpeg failed ({status}) writing {}", path.display());
         }

@@ -7,6 +7,7 @@ mod bench_model;
 mod checkpoint;
 mod cli;
 mod frames;
+mod guard;
 mod output;
 mod plot;
 mod run;

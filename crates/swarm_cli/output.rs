@@ -18,7 +18,7 @@ pub fn write_atomic(path: &Path, bytes: &[u8]) -> Result<()> {
     let name = path.file_name().context("output path has no file name")?;
     let tmp = dir.join(format!(".{}.tmp", name.to_string_lossy()));
     let result = (|| -> std::io::Result<()> {
-        let mut file = fs::File::create(&tmp)?;
+        let mut file = crate::guard::fresh_file(&tmp)?;
         file.write_all(bytes)?;
         file.sync_all()?;
         fs::rename(&tmp, path)
@@ -81,6 +81,9 @@ pub enum RunStatus {
 pub struct Manifest {
     /// The version of swarm that wrote it.
     pub swarm_version: String,
+    /// This run's identity, drawn when it starts and kept through resumes; its checkpoint
+    /// carries the same, so a checkpoint from another run is refused.
+    pub run_id: String,
     /// The scenario as given on the command line.
     pub scenario_file: String,
     /// The sha256 of `scenario.ron` in the output directory.
@@ -116,6 +119,12 @@ pub struct FramesInfo {
     pub height: u32,
     /// Frames written so far.
     pub count: usize,
+    /// The animated GIF, once asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub gif: Option<String>,
+    /// The MP4, once asked for.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub mp4: Option<String>,
 }
 
 /// The effective settings of a run.
@@ -229,6 +238,8 @@ pub struct TrajectoryWriter {
     out: BufWriter<fs::File>,
     line: String,
     bytes: u64,
+    /// The xxh3 of every byte written, so that a checkpoint can name the prefix it belongs to.
+    hash: xxhash_rust::xxh3::Xxh3,
     format: TrajectoryFormat,
     /// The vehicles recorded, in id order; all when `None`.
     ids: Option<Vec<usize>>,
@@ -247,13 +258,13 @@ impl TrajectoryWriter {
         records: u64,
         vehicles: u64,
     ) -> Result<Self> {
-        let file =
-            fs::File::create(path).with_context(|| format!("cannot create {}", path.display()))?;
+        let file = crate::guard::create_output(path)?;
         let mut writer = TrajectoryWriter {
             path: path.to_path_buf(),
             out: BufWriter::with_capacity(1 << 20, file),
             line: String::with_capacity(128),
             bytes: 0,
+            hash: xxhash_rust::xxh3::Xxh3::new(),
             format,
             ids,
         };
@@ -267,18 +278,16 @@ impl TrajectoryWriter {
         Ok(writer)
     }
 
-    /// Opens an existing trajectory, cut back to its first `len` bytes, to append to it.
+    /// Opens an existing trajectory, cut back to its first `len` bytes, to append to it. Those
+    /// bytes must hash to `xxh3`, as they did when the checkpoint was written.
     pub fn resume(
         path: &Path,
         len: u64,
+        xxh3: u64,
         format: TrajectoryFormat,
         ids: Option<Vec<usize>>,
     ) -> Result<Self> {
-        let file = fs::OpenOptions::new()
-            .read(true)
-            .write(true)
-            .open(path)
-            .with_context(|| format!("cannot open {}", path.display()))?;
+        let file = crate::guard::open_output(path)?;
         let actual = file
             .metadata()
             .with_context(|| format!("cannot read {}", path.display()))?
@@ -286,6 +295,27 @@ impl TrajectoryWriter {
         if actual < len {
             bail!(
                 "{} holds {actual} bytes but the checkpoint says {len} were written; it was changed or cut after the checkpoint",
+                path.display()
+            );
+        }
+        let mut hash = xxhash_rust::xxh3::Xxh3::new();
+        {
+            use std::io::Read;
+            let mut prefix = std::io::BufReader::with_capacity(1 << 20, (&file).take(len));
+            loop {
+                let chunk = std::io::BufRead::fill_buf(&mut prefix)
+                    .with_context(|| format!("cannot read {}", path.display()))?;
+                if chunk.is_empty() {
+                    break;
+                }
+                hash.update(chunk);
+                let n = chunk.len();
+                std::io::BufRead::consume(&mut prefix, n);
+            }
+        }
+        if hash.digest() != xxh3 {
+            bail!(
+                "the first {len} bytes of {} are not the ones the checkpoint was written after; the trajectory was changed, or the checkpoint comes from another run",
                 path.display()
             );
         }
@@ -300,6 +330,7 @@ impl TrajectoryWriter {
             out: BufWriter::with_capacity(1 << 20, file),
             line: String::with_capacity(128),
             bytes: len,
+            hash,
             format,
             ids,
         })
@@ -310,6 +341,7 @@ impl TrajectoryWriter {
             .write_all(bytes)
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.bytes += bytes.len() as u64;
+        self.hash.update(bytes);
         Ok(())
     }
 
@@ -364,8 +396,8 @@ impl TrajectoryWriter {
         }
     }
 
-    /// Flushes and syncs the file, and returns its length.
-    pub fn sync(&mut self) -> Result<u64> {
+    /// Flushes and syncs the file, and returns its length and the xxh3 of its bytes.
+    pub fn sync(&mut self) -> Result<(u64, u64)> {
         self.out
             .flush()
             .with_context(|| format!("cannot write {}", self.path.display()))?;
@@ -373,76 +405,215 @@ impl TrajectoryWriter {
             .get_ref()
             .sync_all()
             .with_context(|| format!("cannot sync {}", self.path.display()))?;
-        Ok(self.bytes)
+        Ok((self.bytes, self.hash.digest()))
     }
 }
 
-/// A list of vehicle ids, sorted and without repeats.
+/// A list of vehicle ids as sorted, disjoint, inclusive ranges; it is expanded only once it
+/// has been checked against the scenario, so that a long range costs nothing before then.
 #[derive(Debug, Clone, PartialEq, Eq)]
-pub struct IdList(pub Vec<usize>);
+pub struct IdList(pub Vec<(usize, usize)>);
 
-/// Reads a trajectory CSV: checks its header, then hands each row's step, id and position
-/// to `row` in file order. Every error names the file and line; ids must be below
-/// `n_agents`.
+impl IdList {
+    /// The largest id, if any.
+    pub fn last(&self) -> Option<usize> {
+        self.0.last().map(|r| r.1)
+    }
+
+    /// How many ids it holds.
+    pub fn len(&self) -> u64 {
+        self.0.iter().map(|(a, b)| (b - a + 1) as u64).sum()
+    }
+
+    /// Every id, in order.
+    pub fn expand(&self) -> Vec<usize> {
+        self.0.iter().flat_map(|&(a, b)| a..=b).collect()
+    }
+}
+
+/// The trajectory file of the run in `dir`, CSV or NPY, whichever it holds.
+pub fn trajectory_file(dir: &Path) -> Option<PathBuf> {
+    [TrajectoryFormat::Csv, TrajectoryFormat::Npy]
+        .iter()
+        .map(|f| dir.join(f.file_name()))
+        .find(|p| p.is_file())
+}
+
+/// Reads the trajectory of the run in `dir`, CSV or NPY, and hands each row's step, id and
+/// position to `row` in file order, without holding the file in memory. Every error names
+/// the file and the row; ids must be below `n_agents`.
+pub fn read_trajectory(
+    dir: &Path,
+    n_agents: usize,
+    row: impl FnMut(u64, usize, glam::DVec2),
+) -> Result<()> {
+    let Some(path) = trajectory_file(dir) else {
+        bail!(
+            "{} holds no trajectory.csv or trajectory.npy",
+            dir.display()
+        );
+    };
+    if path.extension().is_some_and(|e| e == "npy") {
+        read_trajectory_npy(&path, n_agents, row)
+    } else {
+        read_trajectory_csv(&path, n_agents, row)
+    }
+}
+
+fn check_id(path: &Path, at: &str, id: usize, n_agents: usize) -> Result<()> {
+    if id >= n_agents {
+        bail!(
+            "{}:{at}: agent id {id} but the scenario has {n_agents} agents",
+            path.display()
+        );
+    }
+    Ok(())
+}
+
+/// [`read_trajectory`] of a CSV file.
 pub fn read_trajectory_csv(
     path: &Path,
     n_agents: usize,
     mut row: impl FnMut(u64, usize, glam::DVec2),
 ) -> Result<()> {
-    let text =
-        fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
-    let mut lines = text.lines().enumerate();
-    let header = lines.next().map(|(_, l)| l).unwrap_or_default();
+    use std::io::BufRead;
+    let file = crate::guard::open_regular(path, u64::MAX)?;
+    let mut lines = std::io::BufReader::with_capacity(1 << 20, file).lines();
+    let header = lines
+        .next()
+        .transpose()
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .unwrap_or_default();
     if !header.starts_with("step,id,x,y,theta") {
         bail!(
-            "{}:1: expected the header step,id,x,y,theta, found {header:?}",
-            path.display()
+            "{}:1: expected the header step,id,x,y,theta, found {:?}",
+            path.display(),
+            header.chars().take(80).collect::<String>()
         );
     }
-    for (k, line) in lines {
-        let bad = || format!("{}:{}: malformed row {line:?}", path.display(), k + 1);
+    for (k, line) in lines.enumerate() {
+        let line = line.with_context(|| format!("cannot read {}:{}", path.display(), k + 2))?;
+        let bad = || {
+            format!(
+                "{}:{}: malformed row {:?}",
+                path.display(),
+                k + 2,
+                line.chars().take(80).collect::<String>()
+            )
+        };
         let mut cols = line.split(',');
         let mut next = || cols.next().with_context(bad);
         let step: u64 = next()?.parse().with_context(bad)?;
         let id: usize = next()?.parse().with_context(bad)?;
         let x: f64 = next()?.parse().with_context(bad)?;
         let y: f64 = next()?.parse().with_context(bad)?;
-        if id >= n_agents {
-            bail!(
-                "{}:{}: agent id {id} but the scenario has {n_agents} agents",
-                path.display(),
-                k + 1
-            );
-        }
+        check_id(path, &(k + 2).to_string(), id, n_agents)?;
         row(step, id, glam::DVec2::new(x, y));
     }
     Ok(())
 }
 
-/// Parses `--record-ids`: `0,5,10-20`, sorted and without repeats.
+/// [`read_trajectory`] of an NPY file as swarm writes it: float64 rows of step, id, x, y and
+/// theta.
+pub fn read_trajectory_npy(
+    path: &Path,
+    n_agents: usize,
+    mut row: impl FnMut(u64, usize, glam::DVec2),
+) -> Result<()> {
+    use std::io::Read;
+    let file = crate::guard::open_regular(path, u64::MAX)?;
+    let len = file
+        .metadata()
+        .with_context(|| format!("cannot read {}", path.display()))?
+        .len();
+    let mut input = std::io::BufReader::with_capacity(1 << 20, file);
+    let mut head = [0u8; 10];
+    input
+        .read_exact(&mut head)
+        .with_context(|| format!("{} is too short to be an NPY file", path.display()))?;
+    if &head[..8] != b"\x93NUMPY\x01\x00" {
+        bail!(
+            "{} is not an NPY file of version 1.0 as swarm writes it",
+            path.display()
+        );
+    }
+    let dict_len = u64::from(u16::from_le_bytes([head[8], head[9]]));
+    let mut dict = vec![0u8; dict_len as usize];
+    input
+        .read_exact(&mut dict)
+        .with_context(|| format!("{}: the NPY header is cut short", path.display()))?;
+    let dict = String::from_utf8_lossy(&dict);
+    if !dict.contains("'descr': '<f8'") || !dict.contains("'fortran_order': False") {
+        bail!(
+            "{}: expected a little-endian float64 array in C order, found the header {:?}",
+            path.display(),
+            dict.trim()
+        );
+    }
+    let body = len.saturating_sub(10 + dict_len);
+    if body % 40 != 0 {
+        bail!(
+            "{}: {body} bytes of data is not a whole number of rows of 5 float64",
+            path.display()
+        );
+    }
+    let mut rec = [0u8; 40];
+    for k in 0..body / 40 {
+        input
+            .read_exact(&mut rec)
+            .with_context(|| format!("cannot read {} at row {k}", path.display()))?;
+        let v = |i: usize| f64::from_le_bytes(rec[i * 8..i * 8 + 8].try_into().unwrap_or_default());
+        let (step, id) = (v(0), v(1));
+        let whole = |f: f64| f.is_finite() && f >= 0.0 && f.fract() == 0.0 && f < 2f64.powi(53);
+        if !(whole(step) && whole(id)) {
+            bail!(
+                "{}: row {k} has step {step} and id {id}, which are not whole numbers",
+                path.display()
+            );
+        }
+        let id = id as usize;
+        check_id(path, &format!("row {k}"), id, n_agents)?;
+        row(step as u64, id, glam::DVec2::new(v(2), v(3)));
+    }
+    Ok(())
+}
+
+/// Parses `--record-ids`: `0,5,10-20`, into sorted, merged ranges.
 pub fn parse_ids(text: &str) -> std::result::Result<IdList, String> {
-    let mut ids = Vec::new();
+    let mut ranges = Vec::new();
     for part in text.split(',') {
         let part = part.trim();
-        let bad = || format!("{part:?} is not a vehicle id or a range such as 10-20");
-        match part.split_once('-') {
+        let bad = || {
+            format!(
+                "{:?} is not a vehicle id or a range such as 10-20",
+                part.chars().take(40).collect::<String>()
+            )
+        };
+        let range = match part.split_once('-') {
             Some((a, b)) => {
                 let (a, b): (usize, usize) = (
                     a.trim().parse().map_err(|_| bad())?,
                     b.trim().parse().map_err(|_| bad())?,
                 );
-                if b < a || b - a > 100_000_000 {
-                    return Err(format!("the range {part} is empty or too long"));
+                if b < a {
+                    return Err(format!("the range {part} is empty"));
                 }
-                ids.extend(a..=b);
+                (a, b)
             }
-            None => ids.push(part.parse().map_err(|_| bad())?),
-        }
-        if ids.len() > 100_000_000 {
-            return Err("more than 100 million ids".to_string());
+            None => {
+                let id = part.parse().map_err(|_| bad())?;
+                (id, id)
+            }
+        };
+        ranges.push(range);
+    }
+    ranges.sort_unstable();
+    let mut merged: Vec<(usize, usize)> = Vec::with_capacity(ranges.len());
+    for (a, b) in ranges {
+        match merged.last_mut() {
+            Some(last) if a <= last.1.saturating_add(1) => last.1 = last.1.max(b),
+            _ => merged.push((a, b)),
         }
     }
-    ids.sort_unstable();
-    ids.dedup();
-    Ok(IdList(ids))
+    Ok(IdList(merged))
 }

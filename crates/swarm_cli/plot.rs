@@ -9,13 +9,13 @@ use swarm_core::AgentBody;
 use swarm_render::{PlotInput, encode_png, plot_run};
 
 use crate::cli::Verbosity;
-use crate::output::{read_trajectory_csv, write_atomic};
+use crate::output::{read_trajectory, trajectory_file, write_atomic};
 use crate::run::load_scenario;
 
-/// Parses a trajectory CSV into per-agent paths.
-fn read_paths(path: &Path, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
+/// Reads a run's trajectory, CSV or NPY, into per-agent paths.
+fn read_paths(run_dir: &Path, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
     let mut paths = vec![Vec::new(); n_agents];
-    read_trajectory_csv(path, n_agents, |step, id, p| paths[id].push((step, p)))?;
+    read_trajectory(run_dir, n_agents, |step, id, p| paths[id].push((step, p)))?;
     Ok(paths)
 }
 
@@ -24,18 +24,22 @@ pub fn plot(
     run_dir: &Path,
     output: Option<&Path>,
     size: (u32, u32),
+    force: bool,
     verbosity: Verbosity,
 ) -> Result<ExitCode> {
     let scenario_path = run_dir.join("scenario.ron");
-    let trajectory_path = run_dir.join("trajectory.csv");
     if !run_dir.is_dir() {
         bail!("{} is not a directory", run_dir.display());
     }
-    if !scenario_path.is_file() || !trajectory_path.is_file() {
+    if !scenario_path.is_file() || trajectory_file(run_dir).is_none() {
         bail!(
-            "{} is not a run directory: it needs scenario.ron and trajectory.csv, as `swarm run` writes them",
+            "{} is not a run directory: it needs scenario.ron and trajectory.csv or trajectory.npy, as `swarm run` writes them",
             run_dir.display()
         );
+    }
+    if let Some(out) = output {
+        let protected = crate::run::run_files(run_dir, &scenario_path);
+        crate::guard::check_file_output("-o", out, force, &protected)?;
     }
     let (_, scenario) = load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
     let state = scenario.initial_state();
@@ -48,7 +52,7 @@ pub fn plot(
         .map(|k| k.name.clone())
         .collect();
     kind_names.push("gradient".to_string());
-    let paths = read_paths(&trajectory_path, state.agents.len())?;
+    let paths = read_paths(run_dir, state.agents.len())?;
     let paths: Vec<(usize, Vec<(u64, DVec2)>)> = state
         .agents
         .iter()
@@ -62,21 +66,22 @@ pub fn plot(
         })
         .collect();
     // The scenario's name as run.json recorded it, or the directory's.
-    let name = std::fs::read(run_dir.join("run.json"))
-        .ok()
-        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-        .and_then(|m| m["scenario_file"].as_str().map(str::to_string))
-        .and_then(|f| {
-            Path::new(&f)
-                .file_stem()
-                .map(|s| s.to_string_lossy().into_owned())
-        })
-        .or_else(|| {
-            run_dir
-                .file_name()
-                .map(|n| n.to_string_lossy().into_owned())
-        })
-        .unwrap_or_default();
+    let name =
+        crate::guard::read_regular(&run_dir.join("run.json"), crate::run::MAX_MANIFEST_BYTES)
+            .ok()
+            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
+            .and_then(|m| m["scenario_file"].as_str().map(str::to_string))
+            .and_then(|f| {
+                Path::new(&f)
+                    .file_stem()
+                    .map(|s| s.to_string_lossy().into_owned())
+            })
+            .or_else(|| {
+                run_dir
+                    .file_name()
+                    .map(|n| n.to_string_lossy().into_owned())
+            })
+            .unwrap_or_default();
     let plural = if paths.len() == 1 { "" } else { "s" };
     let title = format!(
         "{name}: {} agent{plural}, {} steps",

@@ -11,19 +11,96 @@ use swarm_scenario::{Limits, Override, Scenario};
 
 use crate::checkpoint::{CHECKPOINT_FILE, Checkpoint, RunPlan};
 use crate::cli::{RunArgs, Verbosity};
-use crate::frames::{FrameWriter, clear_old_frames, make_animations};
+use crate::frames::{FrameWriter, make_animations};
+use crate::guard::DirKind;
+use crate::output::IdList;
 use crate::output::{
     FramesInfo, Manifest, RunStatus, Settings, Timings, TrajectoryWriter, check_dir, prepare_dir,
     sha256_hex, unix_now, write_atomic,
 };
 use crate::signals::StopSignal;
 
-/// Memory available to new allocations, from `/proc/meminfo`, when the system says.
+/// Memory this process may still allocate: the least of the system's `MemAvailable`, the
+/// headroom of its memory cgroup (v2 or v1, as on a Slurm node or in a container), and what
+/// its address-space and data limits (`ulimit -v`, `ulimit -d`) leave. `None` when nothing
+/// says.
 pub fn available_memory() -> Option<u64> {
-    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
-    let line = text.lines().find(|l| l.starts_with("MemAvailable:"))?;
-    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
-    Some(kib * 1024)
+    [meminfo_available(), cgroup_headroom(), rlimit_headroom()]
+        .into_iter()
+        .flatten()
+        .min()
+}
+
+/// A `Key: N kB` line of a `/proc` file, in bytes.
+fn proc_kib(path: &str, key: &str) -> Option<u64> {
+    let text = std::fs::read_to_string(path).ok()?;
+    let line = text.lines().find(|l| l.starts_with(key))?;
+    let kib: u64 = line[key.len()..].split_whitespace().next()?.parse().ok()?;
+    Some(kib.saturating_mul(1024))
+}
+
+fn meminfo_available() -> Option<u64> {
+    proc_kib("/proc/meminfo", "MemAvailable:")
+}
+
+fn read_u64(path: &str) -> Option<u64> {
+    std::fs::read_to_string(path).ok()?.trim().parse().ok()
+}
+
+/// The memory cgroup's limit less its usage. Its directory is looked up from
+/// `/proc/self/cgroup`, falling back to the root of the mount, which is what a container sees.
+fn cgroup_headroom() -> Option<u64> {
+    let own = std::fs::read_to_string("/proc/self/cgroup").unwrap_or_default();
+    let mut candidates: Vec<(String, String)> = Vec::new();
+    for line in own.lines() {
+        let mut parts = line.splitn(3, ':');
+        let (Some(_), Some(controllers), Some(path)) = (parts.next(), parts.next(), parts.next())
+        else {
+            continue;
+        };
+        if controllers.is_empty() {
+            let dir = format!("/sys/fs/cgroup{path}");
+            candidates.push((format!("{dir}/memory.max"), format!("{dir}/memory.current")));
+        } else if controllers.split(',').any(|c| c == "memory") {
+            let dir = format!("/sys/fs/cgroup/memory{path}");
+            candidates.push((
+                format!("{dir}/memory.limit_in_bytes"),
+                format!("{dir}/memory.usage_in_bytes"),
+            ));
+        }
+    }
+    candidates.push((
+        "/sys/fs/cgroup/memory.max".into(),
+        "/sys/fs/cgroup/memory.current".into(),
+    ));
+    candidates.push((
+        "/sys/fs/cgroup/memory/memory.limit_in_bytes".into(),
+        "/sys/fs/cgroup/memory/memory.usage_in_bytes".into(),
+    ));
+    candidates.into_iter().find_map(|(limit, usage)| {
+        let limit = read_u64(&limit)?;
+        // "max" (v2) does not parse, and v1 writes a page-rounded i64::MAX: no limit.
+        if limit >= 1 << 60 {
+            return None;
+        }
+        Some(limit.saturating_sub(read_u64(&usage).unwrap_or(0)))
+    })
+}
+
+/// What `RLIMIT_AS` and `RLIMIT_DATA` leave beyond the address space and data in use.
+fn rlimit_headroom() -> Option<u64> {
+    use rustix::process::{Resource, getrlimit};
+    let room = |resource, used: Option<u64>| {
+        let limit = getrlimit(resource).current?;
+        Some(limit.saturating_sub(used.unwrap_or(0)))
+    };
+    [
+        room(Resource::As, proc_kib("/proc/self/status", "VmSize:")),
+        room(Resource::Data, proc_kib("/proc/self/status", "VmData:")),
+    ]
+    .into_iter()
+    .flatten()
+    .min()
 }
 
 /// Parses the `--set` flags.
@@ -94,7 +171,7 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let out_dir = std::path::absolute(&out_dir)
         .with_context(|| format!("cannot resolve {}", out_dir.display()))?;
     if let Some(ids) = &args.record_ids
-        && let Some(&last) = ids.0.last()
+        && let Some(last) = ids.last()
         && last as u64 >= scenario.n_agents
     {
         bail!(
@@ -104,30 +181,54 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         );
     }
     let frame_plan = crate::frames::plan(args, &scenario, &out_dir)?;
-    // Every directory is checked before anything is written.
+    if !args.no_space_check {
+        check_space(args, &scenario, &out_dir, frame_plan.as_ref())?;
+    }
+    // Every path is checked before anything is written.
+    crate::guard::utf8_path("the output directory", &out_dir)?;
     check_dir(&out_dir, args.force, "output directory")?;
     if let Some(plan) = &frame_plan {
+        crate::guard::utf8_path("the frames directory", &plan.dir)?;
         check_dir(&plan.dir, args.force, "frames directory")?;
+        let protected = run_files(&out_dir, &args.scenario);
+        for (flag, file) in [("--gif", &plan.gif), ("--mp4", &plan.mp4)] {
+            if let Some(file) = file {
+                crate::guard::utf8_path(flag, file)?;
+                crate::guard::check_file_output(flag, file, args.force, &protected)?;
+            }
+        }
     }
-    prepare_dir(&out_dir, args.force, "output directory")?;
-    if let Some(plan) = &frame_plan {
-        clear_old_frames(&plan.dir)?;
-    }
-    let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
-
     // The copy is byte for byte when nothing was overridden, and the effective scenario
     // otherwise, so running the copy always reproduces the run.
     let copy = if overrides.is_empty() {
         bytes
     } else {
-        let mut text = format!(
-            "// {} with overrides: {}\n",
+        let header = format!(
+            "{} with overrides: {}",
             args.scenario.display(),
             specs.join(" ")
         );
-        text.push_str(&swarm_scenario::to_ron(&scenario.raw));
-        text.into_bytes()
+        scenario_copy(&header, &scenario, args.max_vehicles)?
     };
+    let extra = earlier_outputs(&out_dir);
+    if args.force {
+        crate::guard::check_own(&out_dir, DirKind::Run, &extra, "output directory")?;
+        if let Some(plan) = &frame_plan
+            && !plan.dir.starts_with(&out_dir)
+        {
+            crate::guard::check_own(&plan.dir, DirKind::Frames, &[], "frames directory")?;
+        }
+    }
+    prepare_dir(&out_dir, args.force, "output directory")?;
+    let _lock = crate::guard::DirLock::acquire(&out_dir, "output directory")?;
+    if args.force {
+        crate::guard::clear_own(&out_dir, DirKind::Run, &extra, "output directory")?;
+        if let Some(plan) = &frame_plan
+            && !plan.dir.starts_with(&out_dir)
+        {
+            crate::guard::clear_own(&plan.dir, DirKind::Frames, &[], "frames directory")?;
+        }
+    }
     write_atomic(&out_dir.join("scenario.ron"), &copy)?;
 
     let plan = RunPlan {
@@ -142,7 +243,7 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         max_vehicles: args.max_vehicles,
         frames: frame_plan,
         trajectory_format: args.trajectory_format,
-        record_ids: args.record_ids.clone().map(|l| l.0),
+        record_ids: args.record_ids.as_ref().map(IdList::expand),
     };
     execute(Job {
         plan: &plan,
@@ -155,21 +256,198 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
     })
 }
 
+/// Bytes a trajectory row takes in CSV, as measured on typical runs (step, id and three
+/// floats in shortest round-trip form).
+const CSV_ROW_BYTES: u64 = 64;
+
+/// Bytes a PNG frame takes per pixel, as measured on typical frames (1.2 for 640x480 of a
+/// thousand vehicles, 2 for 1024x1024 of a hundred thousand).
+const PNG_BYTES_PER_PIXEL: u64 = 2;
+
+/// The free space of the file system holding `path`, or its nearest existing ancestor.
+fn free_space(path: &Path) -> Option<(u64, u64)> {
+    use std::os::unix::fs::MetadataExt;
+    let dir = path.ancestors().find(|p| p.is_dir())?;
+    let stat = rustix::fs::statvfs(dir).ok()?;
+    let dev = std::fs::metadata(dir).ok()?.dev();
+    Some((stat.f_bavail.saturating_mul(stat.f_frsize), dev))
+}
+
+/// Refuses a run whose outputs would not fit on disk, with the estimate and the free space:
+/// a render section and a large `--steps` once wrote 24 GB of frames before the disk filled.
+fn check_space(
+    args: &RunArgs,
+    scenario: &Scenario,
+    out_dir: &Path,
+    frames: Option<&crate::frames::FramePlan>,
+) -> Result<()> {
+    let steps = scenario.steps();
+    let vehicles = args
+        .record_ids
+        .as_ref()
+        .map_or(scenario.n_agents, IdList::len);
+    let rows = crate::output::n_records(steps, args.record_every).saturating_mul(vehicles);
+    let row_bytes = match args.trajectory_format {
+        crate::output::TrajectoryFormat::Csv => CSV_ROW_BYTES,
+        crate::output::TrajectoryFormat::Npy => 40,
+    };
+    let trajectory = rows.saturating_mul(row_bytes);
+    let mut needs: Vec<(PathBuf, u64, String)> = vec![(
+        out_dir.to_path_buf(),
+        trajectory,
+        format!("the trajectory {}", swarm_scenario::human_bytes(trajectory)),
+    )];
+    if let Some(fp) = frames {
+        let count = crate::output::n_records(steps, fp.every);
+        let pixels = u64::from(fp.settings.width) * u64::from(fp.settings.height);
+        let bytes = count.saturating_mul(pixels.saturating_mul(PNG_BYTES_PER_PIXEL));
+        needs.push((
+            fp.dir.clone(),
+            bytes,
+            format!(
+                "{count} frames of {}x{} {}",
+                fp.settings.width,
+                fp.settings.height,
+                swarm_scenario::human_bytes(bytes)
+            ),
+        ));
+    }
+    // Outputs on one file system add up.
+    let mut by_device: Vec<(u64, u64, u64, PathBuf, Vec<String>)> = Vec::new();
+    for (path, bytes, what) in needs {
+        let Some((free, dev)) = free_space(&path) else {
+            continue;
+        };
+        match by_device.iter_mut().find(|d| d.0 == dev) {
+            Some(d) => {
+                d.2 = d.2.saturating_add(bytes);
+                d.4.push(what);
+            }
+            None => by_device.push((dev, free, bytes, path, vec![what])),
+        }
+    }
+    for (_, free, bytes, path, what) in by_device {
+        if bytes > free {
+            bail!(
+                "this run would write an estimated {} ({}) but {} has {} free; lower --steps, raise --record-every or --frame-every, or pass --no-space-check to run anyway",
+                swarm_scenario::human_bytes(bytes),
+                what.join(", "),
+                path.ancestors()
+                    .find(|p| p.is_dir())
+                    .unwrap_or(&path)
+                    .display(),
+                swarm_scenario::human_bytes(free)
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The files of a run directory that swarm reads back, and the scenario a run starts from:
+/// no output flag may name one of them.
+pub fn run_files(out_dir: &Path, scenario: &Path) -> Vec<PathBuf> {
+    let mut files: Vec<PathBuf> = [
+        "run.json",
+        "scenario.ron",
+        "trajectory.csv",
+        "trajectory.npy",
+        CHECKPOINT_FILE,
+    ]
+    .iter()
+    .map(|f| out_dir.join(f))
+    .collect();
+    files.push(scenario.to_path_buf());
+    files
+}
+
+/// What the run.json already in `dir` says its run wrote beside the fixed names: a frames
+/// directory of another name and animations inside `dir`.
+fn earlier_outputs(dir: &Path) -> Vec<crate::guard::Extra> {
+    let Ok(bytes) = crate::guard::read_regular(&dir.join("run.json"), MAX_MANIFEST_BYTES) else {
+        return Vec::new();
+    };
+    let Ok(manifest) = serde_json::from_slice::<serde_json::Value>(&bytes) else {
+        return Vec::new();
+    };
+    let frames = &manifest["frames"];
+    let path = |key: &str| frames[key].as_str().map(PathBuf::from);
+    let mut extra = Vec::new();
+    if let Some(d) = path("dir") {
+        extra.push((d, Some(DirKind::Frames)));
+    }
+    for key in ["gif", "mp4"] {
+        if let Some(f) = path(key) {
+            extra.push((f, None));
+        }
+    }
+    // Only entries directly inside the directory count; anything else is not this run's.
+    extra.retain(|(p, _)| p.parent() == Some(dir));
+    extra
+}
+
+/// The largest `run.json` swarm writes, with room to spare.
+pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
+
+/// The effective scenario as RON, headed by `header` as a comment, checked to read back to
+/// the same scenario before anything runs: what swarm writes, it can read.
+pub fn scenario_copy(header: &str, scenario: &Scenario, max_vehicles: u64) -> Result<Vec<u8>> {
+    let body = swarm_scenario::to_ron(&scenario.raw);
+    let mut text = String::new();
+    for line in header.lines() {
+        text.push_str("// ");
+        // A comment ends at a line break of any kind, so none may be left inside one.
+        text.extend(line.chars().map(|c| if c.is_control() { ' ' } else { c }));
+        text.push('\n');
+    }
+    text.push_str(&body);
+    let path = Path::new("scenario.ron");
+    let reread = swarm_scenario::parse_scenario(path, text.as_bytes())
+        .map_err(anyhow::Error::from)
+        .and_then(|raw| {
+            let limits = Limits {
+                max_vehicles,
+                available_memory: None,
+            };
+            Ok(swarm_scenario::validate(path, raw, limits)?)
+        });
+    match reread {
+        Ok(again) if swarm_scenario::to_ron(&again.raw) == body => Ok(text.into_bytes()),
+        Ok(_) => bail!(
+            "the effective scenario does not read back as itself, so its copy could not reproduce the run; this is a bug in swarm, please report it"
+        ),
+        Err(err) => bail!(
+            "the effective scenario cannot be written so that it reads back ({err:#}); check the --set and sweep values"
+        ),
+    }
+}
+
 /// `swarm resume`: continues a run from its checkpoint to the original final step.
 pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<ExitCode> {
-    let started = Instant::now();
     if !dir.is_dir() {
         bail!("{} is not a directory", dir.display());
     }
+    let lock = crate::guard::DirLock::acquire(dir, "run directory")?;
+    resume_locked(dir, threads, verbosity, &lock)
+}
+
+/// [`resume`] once the caller holds the directory's lock.
+pub(crate) fn resume_locked(
+    dir: &Path,
+    threads: Option<u16>,
+    verbosity: Verbosity,
+    _lock: &crate::guard::DirLock,
+) -> Result<ExitCode> {
+    let started = Instant::now();
     let manifest_path = dir.join("run.json");
-    let manifest: serde_json::Value =
-        serde_json::from_slice(&std::fs::read(&manifest_path).with_context(|| {
+    let manifest: serde_json::Value = serde_json::from_slice(
+        &crate::guard::read_regular(&manifest_path, MAX_MANIFEST_BYTES).with_context(|| {
             format!(
                 "{} is not a run directory: cannot read run.json",
                 dir.display()
             )
-        })?)
-        .with_context(|| format!("{} is damaged", manifest_path.display()))?;
+        })?,
+    )
+    .with_context(|| format!("{} is damaged", manifest_path.display()))?;
     if manifest["status"] == "complete" {
         if verbosity != Verbosity::Quiet {
             eprintln!(
@@ -186,6 +464,14 @@ pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<
         );
     }
     let checkpoint = Checkpoint::read(dir)?;
+    if manifest["run_id"].as_str() != Some(checkpoint.run_id.as_str()) {
+        bail!(
+            "{} belongs to run {}, but run.json describes run {}; a checkpoint resumes only the run that wrote it",
+            dir.join(CHECKPOINT_FILE).display(),
+            checkpoint.run_id,
+            manifest["run_id"].as_str().unwrap_or("(none)")
+        );
+    }
     let scenario_path = dir.join("scenario.ron");
     let bytes = std::fs::read(&scenario_path)
         .with_context(|| format!("cannot read {}", scenario_path.display()))?;
@@ -210,6 +496,22 @@ pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<
         frames.dir = new_dir.join(inside);
     }
     plan.out_dir = new_dir;
+    // Where the animations go must still exist, or the whole rest of the run would be spent
+    // before failing at the end.
+    if let Some(frames) = &plan.frames {
+        for (flag, file) in [("--gif", &frames.gif), ("--mp4", &frames.mp4)] {
+            if let Some(file) = file
+                && !file
+                    .parent()
+                    .is_some_and(|p| p.is_dir() || p == plan.out_dir)
+            {
+                bail!(
+                    "the run writes its {flag} to {}, but that directory no longer exists; create it again, then resume",
+                    file.display()
+                );
+            }
+        }
+    }
     if threads.is_some() {
         plan.threads = threads;
     }
@@ -264,8 +566,13 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
         .resume
         .as_ref()
         .map_or_else(unix_now, |c| c.started_unix);
+    let run_id = match &job.resume {
+        Some(ck) => ck.run_id.clone(),
+        None => new_run_id(out_dir),
+    };
     let mut manifest = Manifest {
         swarm_version: env!("CARGO_PKG_VERSION").to_string(),
+        run_id,
         scenario_file: plan.scenario_file.clone(),
         scenario_sha256: job.scenario_sha256.clone(),
         settings: Settings {
@@ -286,6 +593,8 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
             width: p.settings.width,
             height: p.settings.height,
             count: 0,
+            gif: p.gif.as_ref().map(|g| g.display().to_string()),
+            mp4: p.mp4.as_ref().map(|m| m.display().to_string()),
         }),
         step: job.resume.as_ref().map_or(0, |c| c.state.step),
         error: None,
@@ -294,8 +603,11 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
             ..Timings::default()
         },
     };
+    // Signals are caught from before the world is built, so that one arriving while a large
+    // world is set up still ends in a checkpoint and an `interrupted` run.json.
+    let stop = StopSignal::install()?;
     manifest.write(out_dir)?;
-    let outcome = simulate(job, &mut manifest);
+    let outcome = simulate(job, &mut manifest, &stop);
     if let Err(err) = &outcome {
         manifest.status = RunStatus::Failed;
         manifest.error = Some(format!("{err:#}"));
@@ -309,7 +621,7 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
 
 /// The body of [`execute`] once `run.json` exists: builds or restores the simulation, runs
 /// it to the final step and finishes the outputs and `manifest`.
-fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
+fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<ExitCode> {
     let Job {
         plan,
         scenario,
@@ -323,6 +635,7 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
     let steps = plan.steps;
     let threads_used = manifest.settings.threads;
     let started_unix = manifest.timings.started_unix;
+    let run_id = manifest.run_id.clone();
 
     let initial = scenario.initial_state();
     let bodies: Vec<_> = match plan.frames {
@@ -346,6 +659,7 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
                 scenario.n_agents,
             )?;
             sim.poses_into(&mut poses);
+            check_finite(0, &poses)?;
             trajectory.record(0, &poses)?;
             let frames = match &plan.frames {
                 Some(fp) => Some(FrameWriter::start(
@@ -367,6 +681,7 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
             let trajectory = TrajectoryWriter::resume(
                 &trajectory_path,
                 ck.trajectory_len,
+                ck.trajectory_xxh3,
                 plan.trajectory_format,
                 plan.record_ids.clone(),
             )?;
@@ -402,7 +717,6 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
         );
     }
 
-    let stop = StopSignal::install()?;
     let progress = progress_bar(steps, first - 1, verbosity);
     let mut interrupted = None;
     let checkpoint_now = |sim: &mut Simulation,
@@ -410,16 +724,18 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
                           frames: &mut Option<FrameWriter>,
                           simulate_seconds: f64|
      -> Result<()> {
-        let trajectory_len = trajectory.sync()?;
+        let (trajectory_len, trajectory_xxh3) = trajectory.sync()?;
         let frames = match frames {
             Some(f) => Some(f.sync()?),
             None => None,
         };
         Checkpoint {
+            run_id: run_id.clone(),
             scenario_sha256: scenario_sha256.clone(),
             plan: plan.clone(),
             state: sim.snapshot(),
             trajectory_len,
+            trajectory_xxh3,
             frames,
             simulate_seconds,
             started_unix,
@@ -464,17 +780,27 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
         bar.finish_and_clear();
     }
     let done = sim.step();
-    if interrupted.is_some() {
+    // Assembling animations can take long; a checkpoint before it lets a signal during it
+    // stop the run as `interrupted`, for `swarm resume` to assemble them again.
+    let animations = plan
+        .frames
+        .as_ref()
+        .filter(|fp| interrupted.is_none() && (fp.gif.is_some() || fp.mp4.is_some()));
+    if interrupted.is_some() || animations.is_some() {
         checkpoint_now(&mut sim, &mut trajectory, &mut frames, simulate_seconds)?;
     } else {
         trajectory.sync()?;
     }
     if let Some(frames) = frames {
         let listed = frames.finish()?;
-        if interrupted.is_none()
-            && let Some(fp) = &plan.frames
-        {
-            make_animations(fp, &listed)?;
+        if let Some(fp) = animations {
+            match make_animations(fp, &listed, stop) {
+                Ok(()) => {}
+                Err(err) => match crate::signals::Stopped::of(&err) {
+                    Some(signal) => interrupted = Some(signal),
+                    None => return Err(err),
+                },
+            }
         }
         if let Some(info) = &mut manifest.frames {
             info.count = listed.len();
@@ -509,14 +835,25 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest) -> Result<ExitCode> {
     let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
     if verbosity != Verbosity::Quiet {
         eprintln!(
-            "{} agents, {done} steps in {:.3} s ({:.0} steps/s) -> {}",
+            "{} agents, {done} steps in {:.3} s ({:.3} s of it simulating, {:.0} steps/s) -> {}",
             scenario.n_agents,
+            manifest.timings.wall_seconds,
             simulate_seconds,
             manifest.timings.steps_per_second,
             out_dir.display()
         );
     }
     Ok(ExitCode::SUCCESS)
+}
+
+/// A new run's identity: unique across runs and machines in practice (the time, the process
+/// and the directory, hashed), and never reused by a resume.
+fn new_run_id(out_dir: &Path) -> String {
+    let nanos = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .map_or(0, |d| d.as_nanos());
+    let seed = format!("{nanos}:{}:{}", std::process::id(), out_dir.display());
+    sha256_hex(seed.as_bytes())[..16].to_string()
 }
 
 /// Stops a run whose numbers have overflowed, instead of writing infinities and NaNs.
@@ -544,9 +881,14 @@ fn progress_bar(steps: u64, at: u64, verbosity: Verbosity) -> Option<indicatif::
     let bar = indicatif::ProgressBar::new(steps);
     bar.set_position(at);
     if let Ok(style) =
-        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {per_sec}  eta {eta}")
+        indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {rate}  eta {eta}")
     {
-        bar.set_style(style);
+        bar.set_style(style.with_key(
+            "rate",
+            |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
+                let _ = write!(w, "{:.0} steps/s", state.per_sec());
+            },
+        ));
     }
     Some(bar)
 }

@@ -30,8 +30,50 @@ impl StopSignal {
         }
     }
 
+    /// Fails with [`Stopped`] once a signal has arrived, for work that can stop part way.
+    pub fn check(&self) -> Result<()> {
+        match self.received() {
+            Some(signal) => Err(Stopped(signal).into()),
+            None => Ok(()),
+        }
+    }
+
     /// The conventional exit code for a process stopped by `signal`: 128 + its number.
     pub fn exit_code(signal: i32) -> u8 {
         (128 + signal).clamp(0, 255) as u8
+    }
+}
+
+/// Sends `signal` to a child process (a sweep's run), which stops as if it had been sent to it.
+pub fn pass_on(child: &std::process::Child, signal: i32) {
+    let Some(pid) = rustix::process::Pid::from_raw(child.id() as i32) else {
+        return;
+    };
+    let signal = match signal {
+        SIGINT => rustix::process::Signal::INT,
+        _ => rustix::process::Signal::TERM,
+    };
+    // A child that has already exited cannot be signalled, and needs nothing.
+    let _ = rustix::process::kill_process(pid, signal);
+}
+
+/// The error of work stopped part way by a signal.
+#[derive(Debug, Clone, Copy)]
+pub struct Stopped(pub i32);
+
+impl std::fmt::Display for Stopped {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(f, "stopped by signal {}", self.0)
+    }
+}
+
+impl std::error::Error for Stopped {}
+
+impl Stopped {
+    /// The signal that stopped `err`'s work, if a signal did.
+    pub fn of(err: &anyhow::Error) -> Option<i32> {
+        err.chain()
+            .find_map(|c| c.downcast_ref::<Stopped>())
+            .map(|s| s.0)
     }
 }

@@ -13,7 +13,8 @@ use swarm_scenario::{Limits, RawSlurm, SweepRun, SweepValue};
 
 use crate::checkpoint::{CHECKPOINT_FILE, RunPlan};
 use crate::cli::Verbosity;
-use crate::output::{is_nonempty_dir, read_trajectory_csv, sha256_hex, write_atomic};
+use crate::guard::DirKind;
+use crate::output::{is_nonempty_dir, read_trajectory, sha256_hex, write_atomic};
 use crate::run::{available_memory, execute};
 
 /// `DIR/sweep.json`: the expanded sweep, which every task reads.
@@ -52,13 +53,119 @@ pub struct IndexedRun {
 impl SweepIndex {
     fn read(dir: &Path) -> Result<Self> {
         let path = dir.join("sweep.json");
-        let bytes = fs::read(&path).with_context(|| {
+        let bytes = crate::guard::read_regular(&path, MAX_INDEX_BYTES).with_context(|| {
             format!(
                 "{} is not a sweep directory: cannot read sweep.json",
                 dir.display()
             )
         })?;
-        serde_json::from_slice(&bytes).with_context(|| format!("{} is damaged", path.display()))
+        let index: SweepIndex = serde_json::from_slice(&bytes)
+            .with_context(|| format!("{} is damaged", path.display()))?;
+        index
+            .check()
+            .map_err(|why| anyhow::anyhow!("{} is damaged: {why}", path.display()))?;
+        Ok(index)
+    }
+
+    /// Writes `tasks.jsonl` (the index without its runs on the first line, then one run per
+    /// line) and `tasks.idx` (where each line starts, as little-endian u64), so that a task
+    /// reads its own line and not the whole sweep: `sweep.json` of a million runs is 300 MB.
+    fn write_task_index(&self, dir: &Path) -> Result<()> {
+        let head = SweepIndex {
+            runs: Vec::new(),
+            ..self.clone()
+        };
+        let mut lines = serde_json::to_string(&head).context("cannot encode tasks.jsonl")?;
+        lines.push('\n');
+        let mut offsets: Vec<u8> = Vec::with_capacity(8 * (self.runs.len() + 2));
+        offsets.extend_from_slice(&0u64.to_le_bytes());
+        for run in &self.runs {
+            offsets.extend_from_slice(&(lines.len() as u64).to_le_bytes());
+            lines.push_str(&serde_json::to_string(run).context("cannot encode tasks.jsonl")?);
+            lines.push('\n');
+        }
+        offsets.extend_from_slice(&(lines.len() as u64).to_le_bytes());
+        write_atomic(&dir.join("tasks.jsonl"), lines.as_bytes())?;
+        write_atomic(&dir.join("tasks.idx"), &offsets)
+    }
+
+    /// The index without its runs, and run `index`, read from the task index alone; `None`
+    /// when the directory has no task index (a sweep expanded by an older swarm).
+    fn read_task(dir: &Path, index: u64) -> Result<Option<(SweepIndex, IndexedRun)>> {
+        use std::io::{Read, Seek, SeekFrom};
+        let (idx_path, lines_path) = (dir.join("tasks.idx"), dir.join("tasks.jsonl"));
+        if !idx_path.exists() {
+            return Ok(None);
+        }
+        let damaged = |why: String| {
+            anyhow::anyhow!(
+                "the task index of {} (tasks.jsonl and tasks.idx) is damaged: {why}",
+                dir.display()
+            )
+        };
+        let mut idx = crate::guard::open_regular(&idx_path, MAX_INDEX_BYTES)?;
+        let n_runs = (idx.metadata()?.len() / 8).saturating_sub(2);
+        if index >= n_runs {
+            bail!("{} has runs 0..{n_runs}, not {index}", dir.display());
+        }
+        let mut offset = |k: u64| -> Result<u64> {
+            let mut word = [0u8; 8];
+            idx.seek(SeekFrom::Start(8 * k))?;
+            idx.read_exact(&mut word)?;
+            Ok(u64::from_le_bytes(word))
+        };
+        let (h0, h1) = (offset(0)?, offset(1)?);
+        let (r0, r1) = (offset(index + 1)?, offset(index + 2)?);
+        let mut lines = crate::guard::open_regular(&lines_path, MAX_INDEX_BYTES)?;
+        let len = lines.metadata()?.len();
+        let mut line = |a: u64, b: u64| -> Result<Vec<u8>> {
+            if !(a < b && b <= len && b - a <= 1 << 26) {
+                return Err(damaged(format!(
+                    "the line from byte {a} to {b} is not in tasks.jsonl"
+                )));
+            }
+            let mut bytes = vec![0u8; (b - a) as usize];
+            lines.seek(SeekFrom::Start(a))?;
+            lines.read_exact(&mut bytes)?;
+            Ok(bytes)
+        };
+        let head: SweepIndex = serde_json::from_slice(&line(h0, h1)?)
+            .map_err(|e| damaged(format!("its first line: {e}")))?;
+        let run: IndexedRun = serde_json::from_slice(&line(r0, r1)?)
+            .map_err(|e| damaged(format!("run {index}: {e}")))?;
+        head.check_run(index as usize, &run).map_err(damaged)?;
+        Ok(Some((head, run)))
+    }
+
+    /// What every reader relies on: run `k` is index `k`, lives in `runs/k`, and has one
+    /// value per parameter, so a changed file can never send a task outside the sweep.
+    fn check(&self) -> std::result::Result<(), String> {
+        for (k, r) in self.runs.iter().enumerate() {
+            self.check_run(k, r)?;
+        }
+        Ok(())
+    }
+
+    /// [`SweepIndex::check`] of one run, `k`.
+    fn check_run(&self, k: usize, r: &IndexedRun) -> std::result::Result<(), String> {
+        if r.run.index != k as u64 {
+            return Err(format!("runs[{k}] has index {}", r.run.index));
+        }
+        if r.dir != run_dir_name(r.run.index) {
+            return Err(format!(
+                "runs[{k}].dir is {:?}, not {:?}",
+                r.dir,
+                run_dir_name(r.run.index)
+            ));
+        }
+        if r.run.values.len() != self.parameters.len() {
+            return Err(format!(
+                "runs[{k}] has {} values for {} parameters",
+                r.run.values.len(),
+                self.parameters.len()
+            ));
+        }
+        Ok(())
     }
 
     /// Everything that decides the runs' outputs, to tell whether a directory holds the same
@@ -92,8 +199,17 @@ pub struct SweepOptions {
     pub slurm_settings: RawSlurm,
 }
 
+/// The largest `sweep.json` read: a sweep of [`swarm_scenario::MAX_SWEEP_RUNS`] runs with
+/// long values, with room to spare.
+const MAX_INDEX_BYTES: u64 = 2 << 30;
+
+/// Where run `index` of a sweep lives, relative to the sweep directory.
+fn run_dir_name(index: u64) -> String {
+    format!("runs/{index}")
+}
+
 fn run_complete(run_dir: &Path) -> bool {
-    fs::read(run_dir.join("run.json"))
+    crate::guard::read_regular(&run_dir.join("run.json"), crate::run::MAX_MANIFEST_BYTES)
         .ok()
         .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
         .is_some_and(|m| m["status"] == "complete")
@@ -116,9 +232,6 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
         available_memory: available_memory(),
     };
     let sweep = swarm_scenario::load_sweep(&opts.sweep, limits)?;
-    if opts.slurm {
-        check_slurm()?;
-    }
     let dir = std::path::absolute(&opts.out)
         .with_context(|| format!("cannot resolve {}", opts.out.display()))?;
     let index = SweepIndex {
@@ -137,22 +250,39 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
             .runs
             .iter()
             .map(|r| IndexedRun {
-                dir: format!("runs/{}", r.index),
+                dir: run_dir_name(r.index),
                 run: r.clone(),
             })
             .collect(),
     };
 
-    // A directory holding this same sweep is continued; anything else needs --force.
+    let slurm_settings = opts.slurm.then(|| {
+        let mut settings = sweep.raw.slurm.clone().unwrap_or_default();
+        let flags = &opts.slurm_settings;
+        settings.partition = flags.partition.clone().or(settings.partition);
+        settings.time = flags.time.clone().or(settings.time);
+        settings.cpus_per_task = flags.cpus_per_task.or(settings.cpus_per_task);
+        settings.throttle = flags.throttle.or(settings.throttle);
+        settings
+    });
+    if let Some(settings) = &slurm_settings {
+        check_slurm_settings(settings, &dir)?;
+        check_slurm()?;
+    }
+    crate::guard::utf8_path("the sweep directory", &dir)?;
+
+    // A directory holding this same sweep is continued; anything else needs --force, which
+    // replaces swarm's own files and refuses a directory holding anything else.
     let existing = dir
         .join("sweep.json")
         .exists()
         .then(|| SweepIndex::read(&dir));
-    match existing {
+    let replace = match existing {
         Some(Ok(old)) if old.same_study(&index) => {
             if verbosity == Verbosity::Verbose {
                 eprintln!("{}: continuing the sweep already there", dir.display());
             }
+            false
         }
         Some(_) if !opts.force => bail!(
             "{} holds a different sweep (or a damaged sweep.json); pass --force to replace it",
@@ -163,12 +293,15 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
             "{} already holds files; pass --force to replace them, or choose another directory",
             dir.display()
         ),
-        _ => {
-            if dir.exists() && opts.force {
-                fs::remove_dir_all(&dir)
-                    .with_context(|| format!("cannot clear {}", dir.display()))?;
-            }
-        }
+        _ => opts.force,
+    };
+    if replace {
+        crate::guard::check_own(&dir, DirKind::Sweep, &[], "sweep directory")?;
+    }
+    fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
+    let _lock = crate::guard::DirLock::acquire(&dir, "sweep directory")?;
+    if replace {
+        crate::guard::clear_own(&dir, DirKind::Sweep, &[], "sweep directory")?;
     }
     for sub in ["runs", "logs"] {
         fs::create_dir_all(dir.join(sub))
@@ -181,6 +314,7 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
     let mut text = serde_json::to_string_pretty(&index).context("cannot encode sweep.json")?;
     text.push('\n');
     write_atomic(&dir.join("sweep.json"), text.as_bytes())?;
+    index.write_task_index(&dir)?;
 
     let missing = missing_runs(&dir, &index);
     let total = index.runs.len();
@@ -197,14 +331,8 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
             missing.len()
         );
     }
-    if opts.slurm {
-        let mut settings = sweep.raw.slurm.clone().unwrap_or_default();
-        let flags = &opts.slurm_settings;
-        settings.partition = flags.partition.clone().or(settings.partition);
-        settings.time = flags.time.clone().or(settings.time);
-        settings.cpus_per_task = flags.cpus_per_task.or(settings.cpus_per_task);
-        settings.throttle = flags.throttle.or(settings.throttle);
-        let job = submit(&dir, &missing, &settings, verbosity)?;
+    if let Some(settings) = &slurm_settings {
+        let job = submit(&dir, &missing, settings, verbosity)?;
         if !opts.wait {
             return Ok(ExitCode::SUCCESS);
         }
@@ -213,7 +341,16 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
         let jobs = opts
             .jobs
             .unwrap_or_else(|| std::thread::available_parallelism().map_or(1, |n| n.get()));
-        run_local(&dir, &missing, jobs.max(1), verbosity)?;
+        if let Some(signal) = run_local(&dir, &missing, jobs.max(1), verbosity)? {
+            if verbosity != Verbosity::Quiet {
+                eprintln!(
+                    "interrupted by signal {signal}; the runs that were going stopped at a checkpoint where they had one; run the same command again to finish the sweep"
+                );
+            }
+            return Ok(ExitCode::from(crate::signals::StopSignal::exit_code(
+                signal,
+            )));
+        }
     }
     let still = missing_runs(&dir, &index);
     if !still.is_empty() {
@@ -264,17 +401,34 @@ fn task_command(dir: &Path, index: u64) -> Result<Command> {
     Ok(cmd)
 }
 
-/// Runs `missing` as child processes, `jobs` at a time.
-fn run_local(dir: &Path, missing: &[u64], jobs: usize, verbosity: Verbosity) -> Result<()> {
+/// Runs `missing` as child processes, `jobs` at a time. SIGINT or SIGTERM is passed on to
+/// every run that is going, which checkpoints and stops; no new run starts, and the signal is
+/// returned once all have stopped.
+fn run_local(
+    dir: &Path,
+    missing: &[u64],
+    jobs: usize,
+    verbosity: Verbosity,
+) -> Result<Option<i32>> {
+    let stop = crate::signals::StopSignal::install()?;
     let bar = (verbosity != Verbosity::Quiet
         && std::io::IsTerminal::is_terminal(&std::io::stderr()))
     .then(|| indicatif::ProgressBar::new(missing.len() as u64));
     let mut queue = missing.iter().copied();
     let mut running: Vec<(u64, Child)> = Vec::new();
+    let mut passed_on = None;
     loop {
-        while running.len() < jobs {
+        if passed_on.is_none()
+            && let Some(signal) = stop.received()
+        {
+            for (_, child) in &running {
+                crate::signals::pass_on(child, signal);
+            }
+            passed_on = Some(signal);
+        }
+        while running.len() < jobs && passed_on.is_none() {
             let Some(index) = queue.next() else { break };
-            let log = fs::File::create(dir.join("logs").join(format!("{index}.log")))
+            let log = crate::guard::create_output(&dir.join("logs").join(format!("{index}.log")))
                 .with_context(|| format!("cannot create the log of run {index}"))?;
             let child = task_command(dir, index)?
                 .stdout(Stdio::null())
@@ -311,7 +465,7 @@ fn run_local(dir: &Path, missing: &[u64], jobs: usize, verbosity: Verbosity) -> 
     if let Some(bar) = bar {
         bar.finish_and_clear();
     }
-    Ok(())
+    Ok(passed_on)
 }
 
 fn check_slurm() -> Result<()> {
@@ -333,19 +487,35 @@ fn shell_quote(text: &str) -> String {
     format!("'{}'", text.replace('\'', "'\\''"))
 }
 
-/// Writes `DIR/sweep.sbatch` and submits the missing runs as an array; returns the job id.
-fn submit(
-    dir: &Path,
-    missing: &[u64],
-    settings: &RawSlurm,
-    verbosity: Verbosity,
-) -> Result<String> {
+/// Refuses what could change the meaning of the job script: a partition or time that is not
+/// one plain word, and paths (the sweep directory, the swarm executable) holding a control
+/// character, since `#SBATCH` lines and `sbatch` itself cannot quote a line break.
+fn check_slurm_settings(settings: &RawSlurm, dir: &Path) -> Result<()> {
+    for (flag, value) in [
+        ("--partition (slurm.partition)", &settings.partition),
+        ("--time (slurm.time)", &settings.time),
+    ] {
+        if let Some(value) = value {
+            swarm_scenario::check_slurm_word(value)
+                .map_err(|why| anyhow::anyhow!("{flag} {value:?} {why}"))?;
+        }
+    }
     let exe = std::env::current_exe().context("cannot find the swarm executable")?;
+    for (what, path) in [("the sweep directory", dir), ("the swarm executable", &exe)] {
+        let text = crate::guard::utf8_path(what, path)?;
+        if text.chars().any(char::is_control) {
+            bail!(
+                "{what} {text:?} holds a control character, which a Slurm job script cannot carry; choose another path"
+            );
+        }
+    }
+    Ok(())
+}
+
+/// The job script: the `#SBATCH` lines (whose values [`check_slurm_settings`] has checked)
+/// and one command, every path in it quoted for the shell.
+fn job_script(exe: &Path, dir: &Path, settings: &RawSlurm) -> String {
     let mut script = String::from("#!/bin/sh\n#SBATCH --job-name=swarm-sweep\n");
-    script.push_str(&format!(
-        "#SBATCH --output={}\n",
-        dir.join("logs").join("%a.log").display()
-    ));
     if let Some(p) = &settings.partition {
         script.push_str(&format!("#SBATCH --partition={p}\n"));
     }
@@ -359,15 +529,31 @@ fn submit(
         shell_quote(&exe.to_string_lossy()),
         shell_quote(&dir.to_string_lossy())
     ));
+    script
+}
+
+/// Writes `DIR/sweep.sbatch` and submits the missing runs as an array; returns the job id.
+/// The log path goes to `sbatch` as an argument, never through the script.
+fn submit(
+    dir: &Path,
+    missing: &[u64],
+    settings: &RawSlurm,
+    verbosity: Verbosity,
+) -> Result<String> {
+    let exe = std::env::current_exe().context("cannot find the swarm executable")?;
+    let script = job_script(&exe, dir, settings);
     let script_path = dir.join("sweep.sbatch");
     write_atomic(&script_path, script.as_bytes())?;
     let mut array = ranges(missing);
     if let Some(k) = settings.throttle {
         array.push_str(&format!("%{}", k.max(1)));
     }
+    let mut log = std::ffi::OsString::from("--output=");
+    log.push(dir.join("logs").join("%a.log"));
     let out = Command::new("sbatch")
         .arg("--parsable")
         .arg(format!("--array={array}"))
+        .arg(log)
         .arg(&script_path)
         .output()
         .context("cannot run sbatch")?;
@@ -423,16 +609,25 @@ pub fn task(
     verbosity: Verbosity,
 ) -> Result<ExitCode> {
     let started = Instant::now();
-    let sweep = SweepIndex::read(dir)?;
-    let Some(entry) = sweep.runs.iter().find(|r| r.run.index == index) else {
-        bail!(
-            "{} has runs 0..{}, not {index}",
-            dir.display(),
-            sweep.runs.len()
-        );
+    let (sweep, entry) = match SweepIndex::read_task(dir, index)? {
+        Some(found) => found,
+        None => {
+            let sweep = SweepIndex::read(dir)?;
+            let Some(entry) = sweep.runs.iter().find(|r| r.run.index == index).cloned() else {
+                bail!(
+                    "{} has runs 0..{}, not {index}",
+                    dir.display(),
+                    sweep.runs.len()
+                );
+            };
+            (sweep, entry)
+        }
     };
+    let entry = &entry;
     let run_dir =
         std::path::absolute(dir.join(&entry.dir)).context("cannot resolve the run directory")?;
+    fs::create_dir_all(&run_dir).with_context(|| format!("cannot create {}", run_dir.display()))?;
+    let lock = crate::guard::DirLock::acquire(&run_dir, "run directory")?;
     if run_complete(&run_dir) {
         if verbosity != Verbosity::Quiet {
             eprintln!("run {index} is already complete");
@@ -440,16 +635,12 @@ pub fn task(
         return Ok(ExitCode::SUCCESS);
     }
     if run_dir.join(CHECKPOINT_FILE).exists() {
-        return crate::run::resume(&run_dir, threads, verbosity);
+        return crate::run::resume_locked(&run_dir, threads, verbosity, &lock);
     }
-    if run_dir.exists() {
-        fs::remove_dir_all(&run_dir)
-            .with_context(|| format!("cannot clear {}", run_dir.display()))?;
-    }
-    fs::create_dir_all(&run_dir).with_context(|| format!("cannot create {}", run_dir.display()))?;
+    // What an earlier attempt left is swarm's own, and is replaced; anything else stays.
+    crate::guard::clear_own(&run_dir, DirKind::Run, &[], "run directory")?;
     let base_path = dir.join("base.ron");
-    let base_bytes =
-        fs::read(&base_path).with_context(|| format!("cannot read {}", base_path.display()))?;
+    let base_bytes = crate::guard::read_regular(&base_path, swarm_scenario::MAX_SCENARIO_BYTES)?;
     if sha256_hex(&base_bytes) != sweep.base_sha256 {
         bail!(
             "{} was changed after the sweep was expanded",
@@ -469,13 +660,13 @@ pub fn task(
         .iter()
         .map(|o| format!("{}={}", o.path, o.text))
         .collect();
-    let copy = format!(
-        "// run {index} of sweep {}: base.ron with {}\n{}",
+    let header = format!(
+        "run {index} of sweep {}: base.ron with {}",
         sweep.sweep_file,
-        specs.join(" "),
-        swarm_scenario::to_ron(&scenario.raw)
+        specs.join(" ")
     );
-    write_atomic(&run_dir.join("scenario.ron"), copy.as_bytes())?;
+    let copy = crate::run::scenario_copy(&header, &scenario, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+    write_atomic(&run_dir.join("scenario.ron"), &copy)?;
     let plan = RunPlan {
         scenario_file: format!("base.ron (sweep run {index})"),
         out_dir: run_dir,
@@ -493,7 +684,7 @@ pub fn task(
     execute(crate::run::Job {
         plan: &plan,
         scenario: &scenario,
-        scenario_sha256: sha256_hex(copy.as_bytes()),
+        scenario_sha256: sha256_hex(&copy),
         resume: None,
         simd: None,
         started,
@@ -536,13 +727,12 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
             scenario_path.display()
         );
     }
-    let path = run_dir.join("trajectory.csv");
     let n = scenario.n_agents as usize;
     let mut last: Vec<Option<(u64, glam::DVec2)>> = vec![None; n];
     let (mut dist_sum, mut dist_n, mut near_n) = (0.0, 0u64, 0u64);
     let (mut speed_sum, mut speed_n) = (0.0, 0u64);
     let size = bounds.size();
-    read_trajectory_csv(&path, n, |step, id, p| {
+    read_trajectory(run_dir, n, |step, id, p| {
         let d = swarm_core::nearest_source_distance(sources, &bounds, step, p);
         dist_sum += d;
         dist_n += 1;
@@ -558,7 +748,7 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
         last[id] = Some((step, p));
     })?;
     if dist_n == 0 {
-        bail!("{} holds no rows", path.display());
+        bail!("the trajectory in {} holds no rows", run_dir.display());
     }
     let finals: Vec<f64> = last
         .iter()
@@ -597,6 +787,9 @@ pub struct CollectOptions {
     /// The plot to write [default: DIR/summary.png].
     #[arg(long)]
     pub plot: Option<PathBuf>,
+    /// Replace the files given with -o and --plot when they exist.
+    #[arg(long)]
+    pub force: bool,
 }
 
 fn value_text(v: &SweepValue) -> String {
@@ -616,6 +809,27 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
         bail!("--near must be a positive distance");
     }
     let index = SweepIndex::read(&opts.dir)?;
+    let protected: Vec<PathBuf> = ["sweep.json", "sweep.ron", "base.ron", "sweep.sbatch"]
+        .iter()
+        .map(|f| opts.dir.join(f))
+        .collect();
+    let runs = fs::canonicalize(opts.dir.join("runs")).ok();
+    for (flag, file) in [("-o", &opts.output), ("--plot", &opts.plot)] {
+        if let Some(file) = file {
+            let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
+            let inside_runs = parent
+                .and_then(|p| fs::canonicalize(p).ok())
+                .zip(runs.as_ref())
+                .is_some_and(|(p, runs)| p.starts_with(runs));
+            if inside_runs {
+                bail!(
+                    "{flag} {} lies inside the sweep's runs, which swarm reads and never changes; choose another place",
+                    file.display()
+                );
+            }
+            crate::guard::check_file_output(flag, file, opts.force, &protected)?;
+        }
+    }
     let param = match &opts.param {
         Some(p) => Some(
             index
@@ -744,5 +958,65 @@ fn csv_field(text: &str) -> String {
         format!("\"{}\"", text.replace('"', "\"\""))
     } else {
         text.to_string()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The job script of a sweep directory whose name holds quotes, spaces, `$(…)` and
+    /// backticks runs exactly one command, with the directory as one argument.
+    #[test]
+    fn the_job_script_quotes_every_path() {
+        let base = std::env::temp_dir().join(format!("swarm-script-{}", std::process::id()));
+        let dir = base.join("it's a $(touch pwned) `touch pwned2` dir");
+        fs::create_dir_all(&dir).unwrap();
+        let settings = RawSlurm {
+            partition: Some("debug".into()),
+            time: Some("00:10:00".into()),
+            cpus_per_task: Some(2),
+            throttle: None,
+        };
+        check_slurm_settings(&settings, &dir).unwrap();
+        let script = job_script(Path::new("/bin/echo"), &dir, &settings);
+        let lines: Vec<&str> = script.lines().collect();
+        assert_eq!(
+            lines[..5],
+            [
+                "#!/bin/sh",
+                "#SBATCH --job-name=swarm-sweep",
+                "#SBATCH --partition=debug",
+                "#SBATCH --time=00:10:00",
+                "#SBATCH --cpus-per-task=2"
+            ]
+        );
+        assert_eq!(lines.len(), 6, "{script}");
+        let path = base.join("job.sh");
+        fs::write(&path, &script).unwrap();
+        let out = Command::new("sh")
+            .arg(&path)
+            .current_dir(&base)
+            .env("SLURM_ARRAY_TASK_ID", "7")
+            .output()
+            .unwrap();
+        assert!(out.status.success());
+        assert_eq!(
+            String::from_utf8_lossy(&out.stdout),
+            format!("sweep-task {} --index 7 --threads 2 -q\n", dir.display())
+        );
+        assert!(!base.join("pwned").exists() && !base.join("pwned2").exists());
+        // A line break in the directory, or a value that is not one word, is refused.
+        let newline = base.join("a\nb");
+        fs::create_dir_all(&newline).unwrap();
+        assert!(check_slurm_settings(&settings, &newline).is_err());
+        for bad in ["debug\ntouch x", "a b", "a;b", "$(x)", ""] {
+            let s = RawSlurm {
+                partition: Some(bad.into()),
+                ..settings.clone()
+            };
+            assert!(check_slurm_settings(&s, &dir).is_err(), "{bad:?} accepted");
+        }
+        let _ = fs::remove_dir_all(&base);
     }
 }

@@ -99,7 +99,7 @@ pub use extract::Extracted;
 pub use field::{FieldShape, Modality, Motion, Source, field_at, nearest_source_distance};
 pub use lanes::{Real, SimdPath, SimdPathError};
 pub use model::{ActiveField, Model};
-pub use mutual::{EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, MutualField};
+pub use mutual::{EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, GridCost, MutualField};
 pub use noise::{normal_pair, splitmix64, step_key};
 pub use parallel::{MUTUAL_PARALLEL_THRESHOLD, PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
 pub use phases::{KeepSignals, PhaseMode, SimdChoice};

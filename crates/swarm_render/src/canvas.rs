@@ -199,6 +199,25 @@ impl Canvas {
         if !centre.is_finite() {
             return;
         }
+        if let Some((radii, ring_width)) = sprite.direct {
+            self.disc(
+                centre,
+                radii,
+                Some(fill),
+                ring_width.map(|w| (w, ring)),
+                1.0,
+            );
+            return;
+        }
+        // Far outside the image nothing is drawn, and pixel indices stay far from overflow.
+        let margin = sprite.reach as f64 + 2.0;
+        if !(centre.x > -margin
+            && centre.y > -margin
+            && centre.x < f64::from(self.width) + margin
+            && centre.y < f64::from(self.height) + margin)
+        {
+            return;
+        }
         let sub = DiscSprite::SUBPIXELS as f64;
         let (ix, iy) = (centre.x.floor(), centre.y.floor());
         let fx = (((centre.x - ix) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
@@ -270,9 +289,14 @@ impl Canvas {
 }
 
 /// A disc with a ring along its edge, rasterised once for each of a grid of sub-pixel
-/// centre offsets, so that stamping it costs two table lookups per pixel.
+/// centre offsets, so that stamping it costs two table lookups per pixel. A disc too large to
+/// rasterise ahead (more than [`DiscSprite::MAX_REACH`] pixels across its radius) is drawn
+/// directly instead, clipped to the image, so that its cost is bounded by the image and not
+/// by the disc.
 #[derive(Clone, Debug)]
 pub struct DiscSprite {
+    /// The radii and ring width of a disc drawn directly.
+    direct: Option<(DVec2, Option<f64>)>,
     side: usize,
     reach: i64,
     /// Per sub-pixel offset: fill coverage and ring coverage, `side × side` each (the ring
@@ -286,12 +310,25 @@ impl DiscSprite {
     /// Sub-pixel positions per axis: the centre is placed to within 1/8 pixel.
     pub const SUBPIXELS: usize = 4;
 
+    /// The largest reach in pixels rasterised ahead: 16 tables of 2 × 262² bytes, 2.2 MB.
+    pub const MAX_REACH: i64 = 128;
+
     /// Rasterises an ellipse with semi-axes `radii` and, when `ring_width` is given, a ring
     /// of that many pixels along its edge.
     pub fn new(radii: DVec2, ring_width: Option<f64>) -> Self {
         let radii = radii.max(DVec2::splat(0.5));
         let half = 0.5 * ring_width.unwrap_or(0.0);
-        let reach = (radii.max_element() + half + 2.0).ceil() as i64;
+        let reach = radii.max_element() + half + 2.0;
+        if reach.is_nan() || reach > Self::MAX_REACH as f64 {
+            return DiscSprite {
+                direct: Some((radii, ring_width)),
+                side: 0,
+                reach: 0,
+                masks: Vec::new(),
+                spans: Vec::new(),
+            };
+        }
+        let reach = reach.ceil() as i64;
         let side = (2 * reach + 2) as usize;
         let inv = DVec2::new(1.0 / radii.x, 1.0 / radii.y);
         let inv2 = inv * inv;
@@ -331,6 +368,7 @@ impl DiscSprite {
             }
         }
         DiscSprite {
+            direct: None,
             side,
             reach,
             masks,

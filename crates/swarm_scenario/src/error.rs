@@ -87,3 +87,46 @@ fn at_field(field: &str) -> String {
         format!(" (at field `{field}`)")
     }
 }
+
+/// User text as it appears in a message: quoted, with control and bidirectional characters
+/// escaped, and cut to its first 60 characters.
+pub(crate) fn shown(text: &str) -> String {
+    const MAX: usize = 60;
+    let head: String = text.chars().take(MAX).collect();
+    let cut = head.len() < text.len();
+    // Debug escapes control characters; bidirectional overrides are escaped too, so that no
+    // message can reorder what the terminal shows.
+    let mut quoted: String = format!("{head:?}")
+        .chars()
+        .flat_map(|c| {
+            let bidi = matches!(c, '\u{202a}'..='\u{202e}' | '\u{2066}'..='\u{2069}' | '\u{200e}' | '\u{200f}' | '\u{061c}');
+            let s: Vec<char> = if bidi {
+                format!("\\u{{{:x}}}", c as u32).chars().collect()
+            } else {
+                vec![c]
+            };
+            s
+        })
+        .collect();
+    if cut {
+        quoted.push_str(&format!("… ({} bytes in all)", text.len()));
+    }
+    quoted
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn shown_text_is_short_quoted_and_escaped() {
+        assert_eq!(super::shown("2b"), "\"2b\"");
+        let long = "x".repeat(4 << 20);
+        let s = super::shown(&long);
+        assert!(
+            s.len() < 100 && s.ends_with("(4194304 bytes in all)"),
+            "{s}"
+        );
+        let evil = super::shown("a\u{202e}b\nc");
+        assert!(!evil.contains('\u{202e}') && !evil.contains('\n'), "{evil}");
+        assert!(evil.contains("\\u{202e}"), "{evil}");
+    }
+}

@@ -44,7 +44,7 @@ pub use raw::{
 };
 pub use sweep::{
     MAX_SWEEP_RUNS, RawParameter, RawRange, RawSlurm, RawSweep, Sweep, SweepBase, SweepOverride,
-    SweepRun, SweepValue, load_sweep, parse_sweep, run_scenario,
+    SweepRun, SweepValue, check_slurm_word, load_sweep, parse_sweep, run_scenario,
 };
 pub use validate::{
     DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_STEPS, MAX_VEHICLE_ENTRIES,

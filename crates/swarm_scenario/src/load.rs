@@ -84,9 +84,25 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(
             col,
         });
     }
+    // A byte-order mark, as some editors write, is not part of the text.
+    let text = text.strip_prefix('\u{feff}').unwrap_or(text);
     if is_blank(text) {
         return Err(ScenarioError::Empty {
             path: path.to_path_buf(),
+        });
+    }
+    // A file that does not even start like RON is not echoed: it may be anything at all.
+    if let Some(start) = first_token(text)
+        && !starts_like_ron(&text[start..])
+    {
+        let (line, col) = line_col(&text.as_bytes()[..start]);
+        return Err(ScenarioError::Parse {
+            path: path.to_path_buf(),
+            line,
+            col,
+            field: String::new(),
+            message: "expected `(`: a scenario or sweep file is one RON structure, `( ... )`"
+                .to_string(),
         });
     }
     let parse_error = |err: ron::error::SpannedError, field: String| ScenarioError::Parse {
@@ -124,20 +140,34 @@ pub fn to_ron(raw: &RawScenario) -> String {
 
 /// True when the text holds nothing but white space and comments.
 fn is_blank(text: &str) -> bool {
+    first_token(text).is_none()
+}
+
+/// True when `text` opens a RON structure: `(`, an attribute `#![…]`, or a named structure
+/// `Name(`.
+fn starts_like_ron(text: &str) -> bool {
+    let name = text
+        .find(|c: char| !(c.is_alphanumeric() || c == '_'))
+        .unwrap_or(text.len());
+    text.starts_with('(') || text.starts_with("#!") || text[name..].trim_start().starts_with('(')
+}
+
+/// Where the first token after whitespace and comments starts, if there is one.
+fn first_token(text: &str) -> Option<usize> {
     let mut rest = text.trim_start();
     loop {
         if rest.is_empty() {
-            return true;
+            return None;
         }
         if let Some(after) = rest.strip_prefix("//") {
             rest = after.split_once('\n').map_or("", |(_, r)| r).trim_start();
         } else if let Some(after) = rest.strip_prefix("/*") {
             match after.split_once("*/") {
                 Some((_, r)) => rest = r.trim_start(),
-                None => return false,
+                None => return Some(text.len() - rest.len()),
             }
         } else {
-            return false;
+            return Some(text.len() - rest.len());
         }
     }
 }

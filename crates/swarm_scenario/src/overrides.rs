@@ -7,7 +7,7 @@
 
 use serde_json::Value;
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, shown};
 use crate::raw::RawScenario;
 
 /// One parsed override.
@@ -89,7 +89,7 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, String> {
             None => (part, ""),
         };
         if name.is_empty() || !name.chars().all(|c| c.is_ascii_alphanumeric() || c == '_') {
-            return Err(format!("`{part}` is not a field name"));
+            return Err(format!("{} is not a field name", shown(part)));
         }
         segments.push(Segment::Field(name.to_string()));
         while !rest.is_empty() {
@@ -102,7 +102,7 @@ fn parse_path(path: &str) -> Result<Vec<Segment>, String> {
             segments.push(Segment::Index(index));
             rest = &rest[close + 1..];
             if !rest.is_empty() && !rest.starts_with('[') {
-                return Err(format!("unexpected `{rest}` in `{part}`"));
+                return Err(format!("unexpected {} in {}", shown(rest), shown(part)));
             }
         }
     }
@@ -119,8 +119,8 @@ fn parse_value(text: &str) -> Result<Value, String> {
     parser.skip_space();
     if parser.pos != text.len() {
         return Err(format!(
-            "unexpected `{}` after the value",
-            &text[parser.pos..]
+            "unexpected {} after the value",
+            shown(&text[parser.pos..])
         ));
     }
     Ok(value)
@@ -236,9 +236,19 @@ impl ValueParser<'_> {
             }
             Value::from(f)
         } else {
+            // A name that starts with a digit (a kind such as 2b) reads as a bad number.
+            let hint = if word.starts_with(|c: char| c.is_ascii_digit())
+                && word.contains(|c: char| c.is_ascii_alphabetic())
+            {
+                format!(
+                    "; a name is written in quotes, as in PATH='\"{word}\"' (quoted for the shell too)"
+                )
+            } else {
+                String::new()
+            };
             return Err(format!(
-                "`{}` is not a number, boolean, string, variant name or structure",
-                self.rest()
+                "{} is not a number, boolean, string, variant name or structure{hint}",
+                shown(self.rest())
             ));
         };
         self.pos += len;
@@ -254,7 +264,7 @@ impl ValueParser<'_> {
         while !self.eat(')') {
             let key = self
                 .ident()
-                .ok_or_else(|| format!("expected a field name at `{}`", self.rest()))?;
+                .ok_or_else(|| format!("expected a field name at {}", shown(self.rest())))?;
             if !self.eat(':') {
                 return Err(format!("expected `:` after `{key}`"));
             }

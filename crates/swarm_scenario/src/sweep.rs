@@ -195,6 +195,42 @@ fn err(path: &Path, field: &str, message: impl Into<String>) -> ScenarioError {
     }
 }
 
+/// Why two parameter paths may not both be varied: the same field, or one inside the other.
+fn overlap(a: &str, b: &str) -> Option<&'static str> {
+    let inside = |outer: &str, inner: &str| {
+        inner
+            .strip_prefix(outer)
+            .is_some_and(|rest| rest.starts_with(['.', '[']))
+    };
+    if a == b {
+        Some("repeats")
+    } else if inside(a, b) {
+        Some("lies inside")
+    } else if inside(b, a) {
+        Some("holds")
+    } else {
+        None
+    }
+}
+
+/// Checks a Slurm partition name or time limit before it goes into a job script: letters,
+/// digits and `_ - . , : +` only, so that no value can end a `#SBATCH` line or add a
+/// command to it.
+pub fn check_slurm_word(value: &str) -> Result<(), String> {
+    if value.is_empty() || value.len() > 128 {
+        return Err("must be 1 to 128 characters".to_string());
+    }
+    match value
+        .chars()
+        .find(|c| !(c.is_ascii_alphanumeric() || "_-.,:+".contains(*c)))
+    {
+        Some(c) => Err(format!(
+            "holds {c:?}; a Slurm partition or time may use only letters, digits and _ - . , : +"
+        )),
+        None => Ok(()),
+    }
+}
+
 /// The values of one parameter.
 fn values_of(path: &Path, at: &str, p: &RawParameter) -> Result<Vec<SweepValue>, ScenarioError> {
     match (&p.values, &p.range) {
@@ -306,6 +342,24 @@ pub fn parse_sweep(path: &Path, bytes: &[u8], limits: Limits) -> Result<Sweep, S
         .iter()
         .map(|p| p.path.trim().to_string())
         .collect();
+    for (j, b) in parameters.iter().enumerate() {
+        for (i, a) in parameters[..j].iter().enumerate() {
+            if let Some(message) = overlap(a, b) {
+                return Err(err(
+                    path,
+                    &format!("parameters[{j}].path"),
+                    format!("{message} parameters[{i}] ({a:?}); each field may be varied once"),
+                ));
+            }
+        }
+    }
+    if let Some(slurm) = &raw.slurm {
+        for (field, value) in [("partition", &slurm.partition), ("time", &slurm.time)] {
+            if let Some(value) = value {
+                check_slurm_word(value).map_err(|m| err(path, &format!("slurm.{field}"), m))?;
+            }
+        }
+    }
 
     // Every combination is checked once, with the base scenario's validation, before any
     // run starts: a sweep that would fail at run 900 fails now.

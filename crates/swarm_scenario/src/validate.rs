@@ -224,6 +224,13 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
     if !(min.x < max.x && min.y < max.y) {
         return Err(ck.err("world", "max must be greater than min in both x and y"));
     }
+    // Placement and the edge rules work with the world's size, which must be a number.
+    if !(max - min).is_finite() {
+        return Err(ck.err(
+            "world",
+            "max − min overflows; the world's width and height must be finite numbers",
+        ));
+    }
     let bounds = WorldBounds {
         min,
         max,
@@ -332,8 +339,8 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
                 return Err(ck.err(
                     format!("{at}.kind"),
                     format!(
-                        "unknown kind \"{}\"; known kinds: {}{}",
-                        v.kind,
+                        "unknown kind {}; known kinds: {}{}",
+                        crate::error::shown(&v.kind),
                         KIND_NAMES.join(", "),
                         custom
                             .iter()
@@ -382,15 +389,6 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
                     None => None,
                 };
                 n_agents = n_agents.saturating_add(count);
-                if n_agents > limits.max_vehicles {
-                    return Err(ck.err(
-                        format!("{at}.count"),
-                        format!(
-                            "{n_agents} vehicles in all is more than the limit of {}",
-                            limits.max_vehicles
-                        ),
-                    ));
-                }
                 Placement::Group {
                     count,
                     min: rmin,
@@ -408,6 +406,20 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
                 return Err(ck.err(&at, "give pose (one vehicle) or count (a group)"));
             }
         };
+        // Single vehicles count against the limit as group members do.
+        if n_agents > limits.max_vehicles {
+            let field = match placement {
+                Placement::Single(_) => at.clone(),
+                Placement::Group { .. } => format!("{at}.count"),
+            };
+            return Err(ck.err(
+                field,
+                format!(
+                    "{n_agents} vehicles in all is more than the limit of {}",
+                    limits.max_vehicles
+                ),
+            ));
+        }
         entries.push(Entry { body, placement });
     }
     if let Some(available) = limits.available_memory {
@@ -458,6 +470,7 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             ));
         }
     }
+    check_mutual_grids(&ck, &bounds, &kinds, &entries, mutual)?;
     let noise = match raw.noise {
         Some(n) => {
             let sd = |name: &str, v: f64| -> Result<f64, ScenarioError> {
@@ -503,6 +516,68 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         n_agents,
         entries,
     })
+}
+
+/// The most bytes a mutual field's grid may take.
+const MAX_GRID_BYTES: u64 = 2 << 30;
+
+/// The most kernel taps one blur of a mutual field's grid may take (about a second a step).
+const MAX_GRID_TAPS: u64 = 2_000_000_000;
+
+/// Refuses a mutual field whose grid would be too large or too slow to blur every step, with
+/// the estimate: a fine `cell`, or a kernel wide against its spacing, can make a grid of
+/// gigabytes and billions of taps for ten vehicles.
+fn check_mutual_grids(
+    ck: &Checker<'_>,
+    bounds: &WorldBounds,
+    kinds: &[VehicleParams],
+    entries: &[Entry],
+    mutual: MutualSettings,
+) -> Result<(), ScenarioError> {
+    if bounds.boundary == swarm_core::Boundary::Open
+        || mutual.method == swarm_core::MutualMethod::Exact
+    {
+        return Ok(());
+    }
+    let mut carriers = vec![0u64; kinds.len()];
+    for e in entries {
+        if let AgentBody::Vehicle(k) = e.body {
+            carriers[usize::from(k.0)] += match e.placement {
+                Placement::Single(_) => 1,
+                Placement::Group { count, .. } => count,
+            };
+        }
+    }
+    for (kind, count) in kinds.iter().zip(carriers) {
+        let Some(Emission {
+            shape: FieldShape::Gaussian { sigma },
+            ..
+        }) = kind.carries
+        else {
+            continue;
+        };
+        if mutual.method == swarm_core::MutualMethod::Auto
+            && count <= swarm_core::GRID_THRESHOLD as u64
+        {
+            continue;
+        }
+        let cost = swarm_core::GaussianGrid::cost(bounds, sigma, mutual.cell);
+        if cost.bytes > MAX_GRID_BYTES || cost.taps_per_blur > MAX_GRID_TAPS {
+            return Err(ck.err(
+                "mutual",
+                format!(
+                    "the grid for what kind {:?} carries would be {} x {} nodes ({}) and take {:.2e} kernel taps every step, above the limits of {} and {MAX_GRID_TAPS:.0e}; make `mutual.cell` coarser, or use `method: Exact`",
+                    kind.name,
+                    cost.nodes_x,
+                    cost.nodes_y,
+                    human_bytes(cost.bytes),
+                    cost.taps_per_blur as f64,
+                    human_bytes(MAX_GRID_BYTES)
+                ),
+            ));
+        }
+    }
+    Ok(())
 }
 
 fn check_shape(ck: &Checker<'_>, at: &str, shape: FieldShape) -> Result<(), ScenarioError> {

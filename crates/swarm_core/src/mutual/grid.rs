@@ -20,6 +20,29 @@ const MAX_GRID_SIDE: usize = 4096;
 /// Kernel taps stop where the kernel falls below this fraction of its peak.
 const KERNEL_CUTOFF: f64 = 1e-7;
 
+/// The shape of a grid, as [`GaussianGrid::new`] lays it out.
+struct Layout {
+    n: [usize; 2],
+    h: [f64; 2],
+    pad: [usize; 2],
+    taps: [usize; 2],
+    std2: f64,
+    periodic: bool,
+}
+
+/// What a grid costs, from [`GaussianGrid::cost`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct GridCost {
+    /// Nodes along x.
+    pub nodes_x: usize,
+    /// Nodes along y.
+    pub nodes_y: usize,
+    /// Bytes its arrays take at most (the values, a scratch copy and the splat chunks).
+    pub bytes: u64,
+    /// Kernel taps one blur takes: every node, along both axes.
+    pub taps_per_blur: u64,
+}
+
 /// A regular grid holding the blurred field of splatted Gaussian emitters.
 #[derive(Clone, Debug)]
 pub struct GaussianGrid {
@@ -39,16 +62,16 @@ pub struct GaussianGrid {
 }
 
 impl GaussianGrid {
-    /// A grid for kernel `exp(-sigma d²)` over `bounds`, with cell `cell` (default: a sixth
-    /// of the kernel's standard deviation).
-    pub fn new(bounds: &WorldBounds, sigma: f64, cell: Option<f64>) -> Self {
+    /// The layout of the grid [`GaussianGrid::new`] makes: nodes and spacing per axis, the
+    /// padding a bounded world needs, and the kernel's taps.
+    fn layout(bounds: &WorldBounds, sigma: f64, cell: Option<f64>) -> Layout {
         let std2 = 1.0 / (2.0 * sigma);
         let size = bounds.size();
         let cell = cell.unwrap_or(std2.sqrt() / 6.0);
         let periodic = bounds.boundary == Boundary::Torus;
         // The kernel's reach in world units, and the padding a bounded world needs.
         let reach = ((1.0 / KERNEL_CUTOFF).ln() / sigma).sqrt();
-        let axis = |len: f64| -> (usize, f64, usize) {
+        let axis = |len: f64| -> (usize, f64, usize, usize) {
             let cells = ((len / cell).ceil() as usize).clamp(2, MAX_GRID_SIDE);
             let h = len / cells as f64;
             let pad = if periodic {
@@ -56,15 +79,45 @@ impl GaussianGrid {
             } else {
                 ((reach / h).ceil() as usize + 1).min(MAX_GRID_SIDE)
             };
-            (cells + 2 * pad, h, pad)
+            let n = cells + 2 * pad;
+            let taps = ((reach / h).ceil() as usize).min(if periodic { n / 2 } else { n });
+            (n, h, pad, taps)
         };
-        let (nx, hx, padx) = axis(size.x);
-        let (ny, hy, pady) = axis(size.y);
+        let (nx, hx, padx, taps_x) = axis(size.x);
+        let (ny, hy, pady, taps_y) = axis(size.y);
+        Layout {
+            n: [nx, ny],
+            h: [hx, hy],
+            pad: [padx, pady],
+            taps: [taps_x, taps_y],
+            std2,
+            periodic,
+        }
+    }
+
+    /// What a grid for kernel `exp(-sigma d²)` over `bounds` with cell `cell` costs, without
+    /// building it: its nodes, and the kernel taps one blur of it takes.
+    pub fn cost(bounds: &WorldBounds, sigma: f64, cell: Option<f64>) -> GridCost {
+        let l = Self::layout(bounds, sigma, cell);
+        let nodes = (l.n[0] as u64) * (l.n[1] as u64);
+        GridCost {
+            nodes_x: l.n[0],
+            nodes_y: l.n[1],
+            bytes: nodes.saturating_mul(8 * (2 + SPLAT_CHUNKS as u64)),
+            taps_per_blur: nodes.saturating_mul((2 * l.taps[0] + 1 + 2 * l.taps[1] + 1) as u64),
+        }
+    }
+
+    /// A grid for kernel `exp(-sigma d²)` over `bounds`, with cell `cell` (default: a sixth
+    /// of the kernel's standard deviation).
+    pub fn new(bounds: &WorldBounds, sigma: f64, cell: Option<f64>) -> Self {
+        let l = Self::layout(bounds, sigma, cell);
+        let ([nx, ny], [hx, hy], [padx, pady]) = (l.n, l.h, l.pad);
+        let std2 = l.std2;
         // Narrow the kernel by the variance the two tents add, and keep its peak.
-        let kernel = |h: f64, n: usize| -> Vec<f64> {
+        let kernel = |h: f64, taps: usize| -> Vec<f64> {
             let s2 = (std2 - h * h / 3.0).max(0.25 * std2);
             let peak = (std2 / s2).sqrt();
-            let taps = ((reach / h).ceil() as usize).min(if periodic { n / 2 } else { n });
             (0..=taps)
                 .map(|j| peak * (-(j as f64 * h).powi(2) / (2.0 * s2)).exp())
                 .collect()
@@ -74,9 +127,9 @@ impl GaussianGrid {
             ny,
             inv_h: DVec2::ONE / DVec2::new(hx, hy),
             origin: bounds.min - DVec2::new(padx as f64 * hx, pady as f64 * hy),
-            periodic,
-            kernel_x: kernel(hx, nx),
-            kernel_y: kernel(hy, ny),
+            periodic: l.periodic,
+            kernel_x: kernel(hx, l.taps[0]),
+            kernel_y: kernel(hy, l.taps[1]),
             values: vec![0.0; nx * ny],
             scratch: vec![0.0; nx * ny],
             partial: Vec::new(),

@@ -18,7 +18,7 @@ mod grid;
 use bevy_ecs::prelude::*;
 use glam::DVec2;
 
-pub use grid::GaussianGrid;
+pub use grid::{GaussianGrid, GridCost};
 
 use crate::bounds::{Boundary, WorldBounds};
 use crate::components::{AgentId, KindIndex, MAX_SENSORS, Position};
