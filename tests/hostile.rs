@@ -300,7 +300,7 @@ fn a_second_writer_is_refused_naming_the_first() {
     refused(&resume, &format!("swarm process {pid}"));
     refused(&again, &format!("swarm process {pid}"));
     // Once the writer has gone, the lock is free.
-    let mut resumed = spawn(&["resume", s(&out_dir), "-q"]);
+    let mut resumed = spawn(["resume", s(&out_dir), "-q"]);
     wait_until("the resumed run", || status_of(&out_dir) == "running");
     kill(&resumed, "-TERM");
     assert_eq!(resumed.wait().unwrap().code(), Some(143));
@@ -534,7 +534,7 @@ fn links_in_a_run_directory_are_never_written_through() {
     interrupted_run(&r, &[]);
     // A link where a temporary file goes is replaced, not followed.
     std::os::unix::fs::symlink(&victim, r.join(".run.json.tmp")).unwrap();
-    let mut resumed = spawn(&["resume", s(&r), "-q"]);
+    let mut resumed = spawn(["resume", s(&r), "-q"]);
     wait_until("the resumed run", || status_of(&r) == "running");
     kill(&resumed, "-TERM");
     assert_eq!(resumed.wait().unwrap().code(), Some(143));
@@ -616,7 +616,7 @@ fn signals_stop_what_is_going_and_leave_it_resumable() {
         ),
     );
     let sd = dir.join("sd");
-    let mut parent = spawn(&["sweep", s(&sweep), "--out", s(&sd), "--jobs", "2", "-q"]);
+    let mut parent = spawn(["sweep", s(&sweep), "--out", s(&sd), "--jobs", "2", "-q"]);
     wait_until("both runs' checkpoints", || {
         (0..2).all(|k| sd.join(format!("runs/{k}/checkpoint.bin")).exists())
     });
@@ -632,7 +632,7 @@ fn signals_stop_what_is_going_and_leave_it_resumable() {
 
     // SIGTERM while a large world is still being built ends in a resumable run.
     let big = dir.join("big");
-    let mut child = spawn(&[
+    let mut child = spawn([
         "run",
         s(&scenario("swarm_1k.ron")),
         "--out",
@@ -655,7 +655,7 @@ fn signals_stop_what_is_going_and_leave_it_resumable() {
     // SIGINT while the GIF is being assembled stops it, and resume assembles it.
     let g = dir.join("g");
     let gif = dir.join("g.gif");
-    let mut child = spawn(&[
+    let mut child = spawn([
         "run",
         s(&scenario("swarm_1k.ron")),
         "--out",
@@ -819,6 +819,18 @@ fn limits_are_checked_before_anything_is_built_or_written() {
         "does not exist",
     );
     assert!(started.elapsed() < Duration::from_secs(30));
+    // A world whose size overflows f64 is refused when loaded, not run with infinities.
+    refused(
+        &swarm([
+            "validate",
+            s(&scenario("swarm_1k.ron")),
+            "--set",
+            "world.min.x=-1e308",
+            "--set",
+            "world.max.x=1e308",
+        ]),
+        "overflows",
+    );
     // A file that is not a scenario is not echoed.
     let secret = dir.write("secret.txt", "hunter2 = 1\n");
     let sweep = dir.write(

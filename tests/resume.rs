@@ -89,7 +89,7 @@ fn sigint_then_resume_gives_the_uninterrupted_outputs() {
     swarm_ok(run_args(&whole, &[]));
 
     let cut = dir.join("cut");
-    let mut child = spawn(&run_args(&cut, &[]));
+    let mut child = spawn(run_args(&cut, &[]));
     wait_until("the run to get going", || {
         size(&cut.join("trajectory.csv")) > 300_000
     });
@@ -132,7 +132,7 @@ fn a_killed_run_resumes_from_an_older_checkpoint() {
     swarm_ok(run_args(&whole, &[]));
 
     let cut = dir.join("cut");
-    let mut child = spawn(&run_args(&cut, &["--checkpoint-every", "200"]));
+    let mut child = spawn(run_args(&cut, &["--checkpoint-every", "200"]));
     let checkpoint = cut.join("checkpoint.bin");
     wait_until("a checkpoint", || checkpoint.exists());
     // Let more output pile up after the checkpoint, then kill without warning.
@@ -152,7 +152,7 @@ fn a_killed_run_resumes_from_an_older_checkpoint() {
 fn damaged_or_mismatched_checkpoints_are_refused() {
     let dir = TempDir::new("resume-bad");
     let cut = dir.join("cut");
-    let mut child = spawn(&run_args(&cut, &[]));
+    let mut child = spawn(run_args(&cut, &[]));
     wait_until("the run to get going", || {
         size(&cut.join("trajectory.csv")) > 100_000
     });

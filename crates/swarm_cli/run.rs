@@ -874,6 +874,11 @@ fn check_finite(step: u64, poses: &[swarm_core::Pose]) -> Result<()> {
     Ok(())
 }
 
+/// The progress bar's rate: whole steps per second, as the summary line gives it.
+fn rate_text(per_sec: f64) -> String {
+    format!("{per_sec:.0} steps/s")
+}
+
 fn progress_bar(steps: u64, at: u64, verbosity: Verbosity) -> Option<indicatif::ProgressBar> {
     if verbosity == Verbosity::Quiet || !std::io::stderr().is_terminal() {
         return None;
@@ -886,9 +891,18 @@ fn progress_bar(steps: u64, at: u64, verbosity: Verbosity) -> Option<indicatif::
         bar.set_style(style.with_key(
             "rate",
             |state: &indicatif::ProgressState, w: &mut dyn std::fmt::Write| {
-                let _ = write!(w, "{:.0} steps/s", state.per_sec());
+                let _ = w.write_str(&rate_text(state.per_sec()));
             },
         ));
     }
     Some(bar)
+}
+
+#[cfg(test)]
+mod tests {
+    #[test]
+    fn the_progress_rate_is_whole_steps_per_second() {
+        assert_eq!(super::rate_text(2990.9011), "2991 steps/s");
+        assert_eq!(super::rate_text(0.4), "0 steps/s");
+    }
 }
