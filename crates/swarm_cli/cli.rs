@@ -45,7 +45,7 @@ pub enum Command {
     Plot {
         /// The run directory (holding scenario.ron and trajectory.csv).
         run_dir: PathBuf,
-        /// The image to write [default: <run DIR>/plot.png].
+        /// The image to write [default: RUN_DIR/plot.png].
         #[arg(short, long)]
         output: Option<PathBuf>,
         /// Image size as WIDTHxHEIGHT.
@@ -107,7 +107,7 @@ pub enum Command {
 pub struct RunArgs {
     /// The scenario file (RON).
     pub scenario: PathBuf,
-    /// The output directory [default: out/<scenario file stem>].
+    /// The output directory [default: out/STEM, STEM being the scenario file's stem].
     #[arg(long)]
     pub out: Option<PathBuf>,
     /// Override the number of updates.
@@ -141,8 +141,8 @@ pub struct RunArgs {
     /// Write DIR/checkpoint.bin every K steps, for `swarm resume`.
     #[arg(long, value_parser = clap::value_parser!(u64).range(1..))]
     pub checkpoint_every: Option<u64>,
-    /// Write PNG frames to this directory [default: <out>/frames when the scenario has a
-    /// `render` section].
+    /// Write PNG frames to this directory [default: OUT/frames when the scenario has a
+    /// render section].
     #[arg(long)]
     pub frames: Option<PathBuf>,
     /// Write no frames, even when the scenario has a `render` section.
