@@ -17,5 +17,6 @@ mod render;
 mod resume;
 mod seed;
 mod sweep;
+mod tidy;
 mod util;
 mod zoo;

@@ -2,78 +2,13 @@
 //! scenario file's model over thread counts), and frames per second of a scenario. Each thread count runs in its own child process, since
 //! bevy's compute pool is sized once per process.
 
-use std::path::{Path, PathBuf};
+use std::path::Path;
 use std::process::{Command, ExitCode, Stdio};
 
 use anyhow::{Context, Result, bail};
-use clap::Args;
 
-use crate::cli::{Verbosity, parse_size};
-
-/// Arguments of `swarm bench`.
-#[derive(Debug, Args, Clone)]
-pub struct BenchArgs {
-    /// Agent counts to run.
-    #[arg(long, value_delimiter = ',', default_value = "1000,10000,100000,1000000",
-          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
-    pub agents: Vec<u64>,
-    /// Source counts to run: 1 is the seed's light; K > 1 are K Gaussian lights at random.
-    #[arg(long, value_delimiter = ',', default_value = "1",
-          value_parser = clap::value_parser!(u32).range(1..=65536))]
-    pub sources: Vec<u32>,
-    /// Thread counts to run [default: all cores].
-    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u16).range(1..=1024))]
-    pub threads: Option<Vec<u16>>,
-    /// Precisions to run: f64, f32, or both.
-    #[arg(long, value_delimiter = ',', default_value = "f64")]
-    pub precision: Vec<String>,
-    /// Force a SIMD path of the packed kernels (baseline, avx2, avx512) instead of the
-    /// widest this CPU runs.
-    #[arg(long, value_name = "PATH")]
-    pub simd: Option<String>,
-    /// Write the table as CSV.
-    #[arg(long, value_name = "FILE")]
-    pub csv: Option<PathBuf>,
-    /// Plot throughput against agent count, log-log.
-    #[arg(long, value_name = "FILE.png")]
-    pub plot: Option<PathBuf>,
-    /// Instead of random vehicles, time the model of this scenario file: its vehicles,
-    /// sources, carried sources and precision, at its own count (the mutual-sensing case is
-    /// `scenarios/mutual_100k.ron`). Nothing is written but the table.
-    #[arg(long, value_name = "SCENARIO",
-          conflicts_with_all = ["agents", "sources", "precision", "render"])]
-    pub scenario: Option<PathBuf>,
-    /// Override a field of the --scenario file, as `swarm run --set` does (repeatable).
-    #[arg(long = "set", value_name = "PATH=VALUE", requires = "scenario")]
-    pub set: Vec<String>,
-    /// Instead, measure frames per second of this scenario, simulated, drawn, encoded and
-    /// written.
-    #[arg(long, value_name = "SCENARIO")]
-    pub render: Option<PathBuf>,
-    /// Frame size as WIDTHxHEIGHT for --render [default: the scenario's].
-    #[arg(long, value_parser = parse_size, requires = "render")]
-    pub size: Option<(u32, u32)>,
-    /// Steps per repeat [default: 20, or 400 with --render].
-    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
-    pub steps: Option<u64>,
-    /// Repeats; the median is reported.
-    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
-    pub repeats: u32,
-    /// Also time the matplotlib baseline script on the seed's frame, in the same run.
-    #[arg(long, value_name = "SCRIPT")]
-    pub baseline: Option<PathBuf>,
-}
-
-/// The median.
-pub fn median(mut v: Vec<f64>) -> f64 {
-    v.sort_by(f64::total_cmp);
-    let n = v.len();
-    if n % 2 == 1 {
-        v[n / 2]
-    } else {
-        0.5 * (v[n / 2 - 1] + v[n / 2])
-    }
-}
+use crate::bench_model::median;
+use crate::cli::{BenchArgs, Verbosity};
 
 /// One end-to-end run with frames; returns frames per second of wall time.
 fn frames_per_second(
@@ -109,12 +44,9 @@ fn frames_per_second(
     if !status.success() {
         bail!("swarm run {} failed ({status})", scenario.display());
     }
-    let manifest: serde_json::Value = serde_json::from_slice(
-        &std::fs::read(out.join("run.json")).context("cannot read the bench run's run.json")?,
-    )
-    .context("cannot parse the bench run's run.json")?;
-    let frames = manifest["frames"]["count"].as_f64().unwrap_or(0.0);
-    let wall = manifest["timings"]["wall_seconds"].as_f64().unwrap_or(0.0);
+    let manifest = crate::output::Manifest::read(&out).context("the bench run's run.json")?;
+    let frames = manifest.frames.map_or(0, |f| f.count) as f64;
+    let wall = manifest.timings.wall_seconds;
     if frames == 0.0 || wall <= 0.0 {
         bail!("the bench run wrote no frames");
     }

@@ -8,8 +8,8 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use swarm_core::{Boundary, Precision, SimdPath, Simulation};
 
-use crate::bench::{BenchArgs, median};
 use crate::cli::Verbosity;
+use crate::cli::{BenchArgs, parse_simd};
 use crate::output::write_atomic;
 
 /// The CSV header of `--csv`.
@@ -108,9 +108,9 @@ pub fn worker(
             (sim, precision, agents, sources)
         }
         Model::Scenario(path, set) => {
-            let overrides = crate::run::parse_overrides(set)?;
+            let overrides = crate::load::parse_overrides(set)?;
             let (_, s) =
-                crate::run::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+                crate::load::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
             let sources = s.config.sources.0.len() as u32;
             let sim = Simulation::new(s.config.clone(), s.initial_state());
             (sim, s.config.precision, s.n_agents, sources)
@@ -164,8 +164,8 @@ pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let models: Vec<Model> = match &args.scenario {
         Some(path) => {
             // Refused here, with the loader's message and exit code 2, before any worker.
-            let overrides = crate::run::parse_overrides(&args.set)?;
-            crate::run::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+            let overrides = crate::load::parse_overrides(&args.set)?;
+            crate::load::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
             vec![Model::Scenario(path.clone(), args.set.clone())]
         }
         None => precisions
@@ -262,9 +262,15 @@ pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
     Ok(ExitCode::SUCCESS)
 }
 
-/// The SIMD path called `name`, if this CPU can run it.
-pub fn parse_simd(name: &str) -> Result<SimdPath> {
-    SimdPath::from_name(name).with_context(|| format!("--simd {name:?}"))
+/// The median.
+pub fn median(mut v: Vec<f64>) -> f64 {
+    v.sort_by(f64::total_cmp);
+    let n = v.len();
+    if n % 2 == 1 {
+        v[n / 2]
+    } else {
+        0.5 * (v[n / 2 - 1] + v[n / 2])
+    }
 }
 
 fn plot(rows: &[Row], path: &Path) -> Result<()> {

@@ -1,10 +1,10 @@
-//! Argument definitions and dispatch.
+//! The command line's definitions: every subcommand's arguments, their parsers, and the
+//! types every command shares. It imports no command, so every command can import it.
 
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand};
 use std::path::PathBuf;
-use std::process::ExitCode;
-
-use anyhow::Result;
-use clap::{Args, CommandFactory, Parser, Subcommand};
+use swarm_core::SimdPath;
 
 /// A headless simulator for swarms of Braitenberg vehicles.
 #[derive(Debug, Parser)]
@@ -94,7 +94,7 @@ pub enum Command {
     },
     /// Measure speed: the vehicle model over agent, source and thread counts, or frames per
     /// second of a scenario with --render.
-    Bench(crate::bench::BenchArgs),
+    Bench(BenchArgs),
     /// Print a shell completion script.
     Completions {
         /// The shell.
@@ -213,7 +213,7 @@ pub struct SweepArgs {
 #[derive(Debug, Subcommand, Clone)]
 pub enum SweepAction {
     /// Gather every run's metrics into DIR/summary.csv and plot one against a parameter.
-    Collect(crate::sweep::CollectOptions),
+    Collect(CollectOptions),
 }
 
 /// The largest frame side in pixels.
@@ -250,87 +250,89 @@ pub enum Verbosity {
     Verbose,
 }
 
-/// Runs the chosen subcommand.
-pub fn dispatch(cli: Cli) -> Result<ExitCode> {
-    let verbosity = if cli.quiet {
-        Verbosity::Quiet
-    } else if cli.verbose {
-        Verbosity::Verbose
-    } else {
-        Verbosity::Normal
-    };
-    match cli.command {
-        Command::Run(args) => crate::run::run(&args, verbosity),
-        Command::Validate { scenario, set } => crate::run::validate(&scenario, &set, verbosity),
-        Command::Resume { run_dir, threads } => crate::run::resume(&run_dir, threads, verbosity),
-        Command::Plot {
-            run_dir,
-            output,
-            size,
-            force,
-        } => crate::plot::plot(&run_dir, output.as_deref(), size, force, verbosity),
-        Command::Sweep(args) => match args.action {
-            Some(SweepAction::Collect(opts)) => crate::sweep::collect(&opts, verbosity),
-            None => {
-                let (Some(sweep), Some(out)) = (args.sweep, args.out) else {
-                    anyhow::bail!("swarm sweep needs a sweep file and --out DIR");
-                };
-                let opts = crate::sweep::SweepOptions {
-                    sweep,
-                    out,
-                    force: args.force,
-                    resume: args.resume,
-                    jobs: args.jobs.map(|j| j as usize),
-                    slurm: args.slurm,
-                    wait: args.wait,
-                    slurm_settings: swarm_scenario::RawSlurm {
-                        partition: args.partition,
-                        time: args.time,
-                        cpus_per_task: args.cpus_per_task,
-                        throttle: args.throttle,
-                    },
-                };
-                crate::sweep::sweep(&opts, verbosity)
-            }
-        },
-        Command::SweepTask {
-            dir,
-            index,
-            threads,
-        } => crate::sweep::task(&dir, index, threads, verbosity),
-        Command::BenchWorker {
-            precision,
-            agents,
-            sources,
-            scenario,
-            set,
-            steps,
-            repeats,
-            threads,
-            simd,
-        } => {
-            let precision = match precision.as_str() {
-                "f32" => swarm_core::Precision::F32,
-                _ => swarm_core::Precision::F64,
-            };
-            let simd = simd
-                .as_deref()
-                .map(crate::bench_model::parse_simd)
-                .transpose()?;
-            let model = match scenario {
-                Some(path) => crate::bench_model::Model::Scenario(path, set),
-                None => crate::bench_model::Model::Random {
-                    precision,
-                    agents,
-                    sources,
-                },
-            };
-            crate::bench_model::worker(&model, steps, repeats, usize::from(threads), simd)
-        }
-        Command::Bench(args) => crate::bench::bench(&args, verbosity),
-        Command::Completions { shell } => {
-            clap_complete::generate(shell, &mut Cli::command(), "swarm", &mut std::io::stdout());
-            Ok(ExitCode::SUCCESS)
-        }
-    }
+/// Arguments of `swarm bench`.
+#[derive(Debug, Args, Clone)]
+pub struct BenchArgs {
+    /// Agent counts to run.
+    #[arg(long, value_delimiter = ',', default_value = "1000,10000,100000,1000000",
+          value_parser = clap::value_parser!(u64).range(1..=100_000_000))]
+    pub agents: Vec<u64>,
+    /// Source counts to run: 1 is the seed's light; K > 1 are K Gaussian lights at random.
+    #[arg(long, value_delimiter = ',', default_value = "1",
+          value_parser = clap::value_parser!(u32).range(1..=65536))]
+    pub sources: Vec<u32>,
+    /// Thread counts to run [default: all cores].
+    #[arg(long, value_delimiter = ',', value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<Vec<u16>>,
+    /// Precisions to run: f64, f32, or both.
+    #[arg(long, value_delimiter = ',', default_value = "f64")]
+    pub precision: Vec<String>,
+    /// Force a SIMD path of the packed kernels (baseline, avx2, avx512) instead of the
+    /// widest this CPU runs.
+    #[arg(long, value_name = "PATH")]
+    pub simd: Option<String>,
+    /// Write the table as CSV.
+    #[arg(long, value_name = "FILE")]
+    pub csv: Option<PathBuf>,
+    /// Plot throughput against agent count, log-log.
+    #[arg(long, value_name = "FILE.png")]
+    pub plot: Option<PathBuf>,
+    /// Instead of random vehicles, time the model of this scenario file: its vehicles,
+    /// sources, carried sources and precision, at its own count (the mutual-sensing case is
+    /// `scenarios/mutual_100k.ron`). Nothing is written but the table.
+    #[arg(long, value_name = "SCENARIO",
+          conflicts_with_all = ["agents", "sources", "precision", "render"])]
+    pub scenario: Option<PathBuf>,
+    /// Override a field of the --scenario file, as `swarm run --set` does (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE", requires = "scenario")]
+    pub set: Vec<String>,
+    /// Instead, measure frames per second of this scenario, simulated, drawn, encoded and
+    /// written.
+    #[arg(long, value_name = "SCENARIO")]
+    pub render: Option<PathBuf>,
+    /// Frame size as WIDTHxHEIGHT for --render [default: the scenario's].
+    #[arg(long, value_parser = parse_size, requires = "render")]
+    pub size: Option<(u32, u32)>,
+    /// Steps per repeat [default: 20, or 400 with --render].
+    #[arg(long, value_parser = clap::value_parser!(u64).range(1..=1_000_000))]
+    pub steps: Option<u64>,
+    /// Repeats; the median is reported.
+    #[arg(long, default_value_t = 3, value_parser = clap::value_parser!(u32).range(1..=1000))]
+    pub repeats: u32,
+    /// Also time the matplotlib baseline script on the seed's frame, in the same run.
+    #[arg(long, value_name = "SCRIPT")]
+    pub baseline: Option<PathBuf>,
+}
+
+/// Options of `swarm sweep collect`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct CollectOptions {
+    /// The sweep directory.
+    pub dir: PathBuf,
+    /// The metric to plot: final_distance, mean_distance, mean_speed or time_near.
+    #[arg(long, default_value = "mean_distance")]
+    pub metric: String,
+    /// The parameter on the x axis [default: the first].
+    #[arg(long)]
+    pub param: Option<String>,
+    /// Distance to a source that counts as near, for time_near.
+    #[arg(long, default_value_t = 0.1)]
+    pub near: f64,
+    /// The CSV to write [default: DIR/summary.csv].
+    #[arg(short, long)]
+    pub output: Option<PathBuf>,
+    /// The plot to write [default: DIR/summary.png].
+    #[arg(long)]
+    pub plot: Option<PathBuf>,
+    /// Replace the files given with -o and --plot when they exist.
+    #[arg(long)]
+    pub force: bool,
+    /// Worker threads reading the runs [default: all cores].
+    #[arg(long, value_parser = clap::value_parser!(u16).range(1..=1024))]
+    pub threads: Option<u16>,
+}
+
+/// The SIMD path called `name`, if this CPU can run it.
+pub fn parse_simd(name: &str) -> Result<SimdPath> {
+    SimdPath::from_name(name).with_context(|| format!("--simd {name:?}"))
 }

@@ -418,9 +418,24 @@ fn each_frame(
     Ok(())
 }
 
-/// Writes the GIF and MP4 of `plan` from the frames on disk. A signal stops it between
-/// frames with [`crate::signals::Stopped`], leaving no partial file.
-pub fn make_animations(plan: &FramePlan, listed: &[FrameEntry], stop: &StopSignal) -> Result<()> {
+/// Writes the GIF and MP4 of `plan` from the frames on disk, decoding and quantising on a
+/// pool of `threads` threads (the run's size, as for every other parallel stage). A signal
+/// stops it between frames with [`crate::signals::Stopped`], leaving no partial file.
+pub fn make_animations(
+    plan: &FramePlan,
+    listed: &[FrameEntry],
+    stop: &StopSignal,
+    threads: usize,
+) -> Result<()> {
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads.max(1))
+        .thread_name(|i| format!("swarm-animation-{i}"))
+        .build()
+        .context("cannot start the animation threads")?;
+    pool.install(|| assemble(plan, listed, stop))
+}
+
+fn assemble(plan: &FramePlan, listed: &[FrameEntry], stop: &StopSignal) -> Result<()> {
     let (w, h) = (plan.settings.width, plan.settings.height);
     if let Some(path) = &plan.gif {
         let (Ok(w16), Ok(h16)) = (u16::try_from(w), u16::try_from(h)) else {

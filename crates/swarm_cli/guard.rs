@@ -42,7 +42,7 @@ pub enum DirKind {
     SweepLogs,
 }
 
-/// True for the temporary files of [`crate::output::write_atomic`]: `.NAME.tmp`.
+/// True for the temporary files swarm writes before renaming them: `.NAME.tmp`.
 fn is_temp(name: &str) -> bool {
     name.len() > 5 && name.starts_with('.') && name.ends_with(".tmp")
 }

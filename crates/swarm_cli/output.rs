@@ -76,13 +76,15 @@ pub enum RunStatus {
     Complete,
 }
 
-/// The run manifest, `run.json`.
-#[derive(Debug, Clone, Serialize)]
+/// The run manifest, `run.json`: written and read through this one type.
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Manifest {
     /// The version of swarm that wrote it.
     pub swarm_version: String,
     /// This run's identity, drawn when it starts and kept through resumes; its checkpoint
-    /// carries the same, so a checkpoint from another run is refused.
+    /// carries the same, so a checkpoint from another run is refused. Empty in the
+    /// manifests of older versions.
+    #[serde(default)]
     pub run_id: String,
     /// The scenario as given on the command line.
     pub scenario_file: String,
@@ -95,19 +97,19 @@ pub struct Manifest {
     /// Where the run is.
     pub status: RunStatus,
     /// The frames written, if any.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub frames: Option<FramesInfo>,
     /// The last step whose outputs are complete.
     pub step: u64,
     /// Why the run failed, when it did.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
     /// How long things took.
     pub timings: Timings,
 }
 
 /// What `run.json` says about frames.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct FramesInfo {
     /// The frames directory.
     pub dir: String,
@@ -120,15 +122,15 @@ pub struct FramesInfo {
     /// Frames written so far.
     pub count: usize,
     /// The animated GIF, once asked for.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gif: Option<String>,
     /// The MP4, once asked for.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub mp4: Option<String>,
 }
 
 /// The effective settings of a run.
-#[derive(Debug, Clone, Serialize)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize)]
 pub struct Settings {
     /// Updates to run.
     pub steps: u64,
@@ -141,13 +143,13 @@ pub struct Settings {
     /// The `--set` overrides, in order.
     pub overrides: Vec<String>,
     /// `f64` or `f32`.
-    pub precision: &'static str,
+    pub precision: String,
     /// The kernels' SIMD path: `baseline`, `avx2` or `avx512`.
-    pub simd: &'static str,
+    pub simd: String,
 }
 
 /// Timings of a run.
-#[derive(Debug, Clone, Serialize, Default)]
+#[derive(Debug, Clone, Serialize, serde::Deserialize, Default)]
 pub struct Timings {
     /// Start, in seconds since the Unix epoch.
     pub started_unix: f64,
@@ -162,6 +164,22 @@ pub struct Timings {
 }
 
 impl Manifest {
+    /// The largest `run.json` read, with room to spare.
+    pub const MAX_BYTES: u64 = 1 << 20;
+
+    /// Reads `dir/run.json`: a regular file of at most [`Manifest::MAX_BYTES`], in this
+    /// type's form.
+    pub fn read(dir: &Path) -> Result<Self> {
+        let path = dir.join("run.json");
+        let bytes = crate::guard::read_regular(&path, Self::MAX_BYTES).with_context(|| {
+            format!(
+                "{} is not a run directory: cannot read run.json",
+                dir.display()
+            )
+        })?;
+        serde_json::from_slice(&bytes).with_context(|| format!("{} is damaged", path.display()))
+    }
+
     /// Writes the manifest atomically to `dir/run.json`.
     pub fn write(&self, dir: &Path) -> Result<()> {
         let mut text = serde_json::to_string_pretty(self).context("cannot encode run.json")?;

@@ -9,8 +9,8 @@ use swarm_core::AgentBody;
 use swarm_render::{PlotInput, encode_png, plot_run};
 
 use crate::cli::Verbosity;
+use crate::load::load_scenario;
 use crate::output::{read_trajectory, trajectory_file, write_atomic};
-use crate::run::load_scenario;
 
 /// Reads a run's trajectory, CSV or NPY, into per-agent paths.
 fn read_paths(run_dir: &Path, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
@@ -66,22 +66,20 @@ pub fn plot(
         })
         .collect();
     // The scenario's name as run.json recorded it, or the directory's.
-    let name =
-        crate::guard::read_regular(&run_dir.join("run.json"), crate::run::MAX_MANIFEST_BYTES)
-            .ok()
-            .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-            .and_then(|m| m["scenario_file"].as_str().map(str::to_string))
-            .and_then(|f| {
-                Path::new(&f)
-                    .file_stem()
-                    .map(|s| s.to_string_lossy().into_owned())
-            })
-            .or_else(|| {
-                run_dir
-                    .file_name()
-                    .map(|n| n.to_string_lossy().into_owned())
-            })
-            .unwrap_or_default();
+    let name = crate::output::Manifest::read(run_dir)
+        .ok()
+        .map(|m| m.scenario_file)
+        .and_then(|f| {
+            Path::new(&f)
+                .file_stem()
+                .map(|s| s.to_string_lossy().into_owned())
+        })
+        .or_else(|| {
+            run_dir
+                .file_name()
+                .map(|n| n.to_string_lossy().into_owned())
+        })
+        .unwrap_or_default();
     let plural = if paths.len() == 1 { "" } else { "s" };
     let title = format!(
         "{name}: {} agent{plural}, {} steps",

@@ -7,122 +7,19 @@ use std::time::Instant;
 
 use anyhow::{Context, Result, bail};
 use swarm_core::Simulation;
-use swarm_scenario::{Limits, Override, Scenario};
+use swarm_scenario::{Limits, Scenario};
 
 use crate::checkpoint::{CHECKPOINT_FILE, Checkpoint, RunPlan};
 use crate::cli::{RunArgs, Verbosity};
 use crate::frames::{FrameWriter, make_animations};
 use crate::guard::DirKind;
+use crate::load::{load_scenario, parse_overrides};
 use crate::output::IdList;
 use crate::output::{
     FramesInfo, Manifest, RunStatus, Settings, Timings, TrajectoryWriter, check_dir, prepare_dir,
     sha256_hex, unix_now, write_atomic,
 };
 use crate::signals::StopSignal;
-
-/// Memory this process may still allocate: the least of the system's `MemAvailable`, the
-/// headroom of its memory cgroup (v2 or v1, as on a Slurm node or in a container), and what
-/// its address-space and data limits (`ulimit -v`, `ulimit -d`) leave. `None` when nothing
-/// says.
-pub fn available_memory() -> Option<u64> {
-    [meminfo_available(), cgroup_headroom(), rlimit_headroom()]
-        .into_iter()
-        .flatten()
-        .min()
-}
-
-/// A `Key: N kB` line of a `/proc` file, in bytes.
-fn proc_kib(path: &str, key: &str) -> Option<u64> {
-    let text = std::fs::read_to_string(path).ok()?;
-    let line = text.lines().find(|l| l.starts_with(key))?;
-    let kib: u64 = line[key.len()..].split_whitespace().next()?.parse().ok()?;
-    Some(kib.saturating_mul(1024))
-}
-
-fn meminfo_available() -> Option<u64> {
-    proc_kib("/proc/meminfo", "MemAvailable:")
-}
-
-fn read_u64(path: &str) -> Option<u64> {
-    std::fs::read_to_string(path).ok()?.trim().parse().ok()
-}
-
-/// The memory cgroup's limit less its usage. Its directory is looked up from
-/// `/proc/self/cgroup`, falling back to the root of the mount, which is what a container sees.
-fn cgroup_headroom() -> Option<u64> {
-    let own = std::fs::read_to_string("/proc/self/cgroup").unwrap_or_default();
-    let mut candidates: Vec<(String, String)> = Vec::new();
-    for line in own.lines() {
-        let mut parts = line.splitn(3, ':');
-        let (Some(_), Some(controllers), Some(path)) = (parts.next(), parts.next(), parts.next())
-        else {
-            continue;
-        };
-        if controllers.is_empty() {
-            let dir = format!("/sys/fs/cgroup{path}");
-            candidates.push((format!("{dir}/memory.max"), format!("{dir}/memory.current")));
-        } else if controllers.split(',').any(|c| c == "memory") {
-            let dir = format!("/sys/fs/cgroup/memory{path}");
-            candidates.push((
-                format!("{dir}/memory.limit_in_bytes"),
-                format!("{dir}/memory.usage_in_bytes"),
-            ));
-        }
-    }
-    candidates.push((
-        "/sys/fs/cgroup/memory.max".into(),
-        "/sys/fs/cgroup/memory.current".into(),
-    ));
-    candidates.push((
-        "/sys/fs/cgroup/memory/memory.limit_in_bytes".into(),
-        "/sys/fs/cgroup/memory/memory.usage_in_bytes".into(),
-    ));
-    candidates.into_iter().find_map(|(limit, usage)| {
-        let limit = read_u64(&limit)?;
-        // "max" (v2) does not parse, and v1 writes a page-rounded i64::MAX: no limit.
-        if limit >= 1 << 60 {
-            return None;
-        }
-        Some(limit.saturating_sub(read_u64(&usage).unwrap_or(0)))
-    })
-}
-
-/// What `RLIMIT_AS` and `RLIMIT_DATA` leave beyond the address space and data in use.
-fn rlimit_headroom() -> Option<u64> {
-    use rustix::process::{Resource, getrlimit};
-    let room = |resource, used: Option<u64>| {
-        let limit = getrlimit(resource).current?;
-        Some(limit.saturating_sub(used.unwrap_or(0)))
-    };
-    [
-        room(Resource::As, proc_kib("/proc/self/status", "VmSize:")),
-        room(Resource::Data, proc_kib("/proc/self/status", "VmData:")),
-    ]
-    .into_iter()
-    .flatten()
-    .min()
-}
-
-/// Parses the `--set` flags.
-pub fn parse_overrides(specs: &[String]) -> Result<Vec<Override>> {
-    specs
-        .iter()
-        .map(|s| Override::parse(s).map_err(anyhow::Error::from))
-        .collect()
-}
-
-/// Loads a scenario with overrides, checked against the vehicle limit and free memory.
-pub fn load_scenario(
-    path: &Path,
-    overrides: &[Override],
-    max_vehicles: u64,
-) -> Result<(Vec<u8>, Scenario)> {
-    let limits = Limits {
-        max_vehicles,
-        available_memory: available_memory(),
-    };
-    Ok(swarm_scenario::load(path, overrides, limits)?)
-}
 
 /// `swarm validate`.
 pub fn validate(path: &Path, set: &[String], verbosity: Verbosity) -> Result<ExitCode> {
@@ -153,7 +50,7 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
     let simd = args
         .simd
         .as_deref()
-        .map(crate::bench_model::parse_simd)
+        .map(crate::cli::parse_simd)
         .transpose()?;
     let mut specs = args.set.clone();
     if let Some(steps) = args.steps {
@@ -363,30 +260,17 @@ pub fn run_files(out_dir: &Path, scenario: &Path) -> Vec<PathBuf> {
 /// What the run.json already in `dir` says its run wrote beside the fixed names: a frames
 /// directory of another name and animations inside `dir`.
 fn earlier_outputs(dir: &Path) -> Vec<crate::guard::Extra> {
-    let Ok(bytes) = crate::guard::read_regular(&dir.join("run.json"), MAX_MANIFEST_BYTES) else {
+    let Some(frames) = Manifest::read(dir).ok().and_then(|m| m.frames) else {
         return Vec::new();
     };
-    let Ok(manifest) = serde_json::from_slice::<serde_json::Value>(&bytes) else {
-        return Vec::new();
-    };
-    let frames = &manifest["frames"];
-    let path = |key: &str| frames[key].as_str().map(PathBuf::from);
-    let mut extra = Vec::new();
-    if let Some(d) = path("dir") {
-        extra.push((d, Some(DirKind::Frames)));
-    }
-    for key in ["gif", "mp4"] {
-        if let Some(f) = path(key) {
-            extra.push((f, None));
-        }
+    let mut extra = vec![(PathBuf::from(frames.dir), Some(DirKind::Frames))];
+    for file in [frames.gif, frames.mp4].into_iter().flatten() {
+        extra.push((PathBuf::from(file), None));
     }
     // Only entries directly inside the directory count; anything else is not this run's.
     extra.retain(|(p, _)| p.parent() == Some(dir));
     extra
 }
-
-/// The largest `run.json` swarm writes, with room to spare.
-pub const MAX_MANIFEST_BYTES: u64 = 1 << 20;
 
 /// The effective scenario as RON, headed by `header` as a comment, checked to read back to
 /// the same scenario before anything runs: what swarm writes, it can read.
@@ -438,17 +322,8 @@ pub(crate) fn resume_locked(
     _lock: &crate::guard::DirLock,
 ) -> Result<ExitCode> {
     let started = Instant::now();
-    let manifest_path = dir.join("run.json");
-    let manifest: serde_json::Value = serde_json::from_slice(
-        &crate::guard::read_regular(&manifest_path, MAX_MANIFEST_BYTES).with_context(|| {
-            format!(
-                "{} is not a run directory: cannot read run.json",
-                dir.display()
-            )
-        })?,
-    )
-    .with_context(|| format!("{} is damaged", manifest_path.display()))?;
-    if manifest["status"] == "complete" {
+    let manifest = Manifest::read(dir)?;
+    if manifest.status == RunStatus::Complete {
         if verbosity != Verbosity::Quiet {
             eprintln!(
                 "{}: the run is already complete; nothing to resume",
@@ -464,12 +339,12 @@ pub(crate) fn resume_locked(
         );
     }
     let checkpoint = Checkpoint::read(dir)?;
-    if manifest["run_id"].as_str() != Some(checkpoint.run_id.as_str()) {
+    if manifest.run_id != checkpoint.run_id {
         bail!(
-            "{} belongs to run {}, but run.json describes run {}; a checkpoint resumes only the run that wrote it",
+            "{} belongs to run {}, but run.json describes run {:?}; a checkpoint resumes only the run that wrote it",
             dir.join(CHECKPOINT_FILE).display(),
             checkpoint.run_id,
-            manifest["run_id"].as_str().unwrap_or("(none)")
+            manifest.run_id
         );
     }
     let scenario_path = dir.join("scenario.ron");
@@ -581,9 +456,9 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
             threads: threads_used,
             record_every: plan.record_every,
             overrides: plan.overrides.clone(),
-            precision: scenario.config.precision.name(),
+            precision: scenario.config.precision.name().to_string(),
             // Known once the simulation is built, below.
-            simd: "pending",
+            simd: "pending".to_string(),
         },
         agents: scenario.n_agents,
         status: RunStatus::Running,
@@ -705,7 +580,7 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<
     if let Some(path) = simd {
         sim.set_simd_path(path);
     }
-    manifest.settings.simd = sim.simd_path().name();
+    manifest.settings.simd = sim.simd_path().name().to_string();
     manifest.write(out_dir)?;
     let first = sim.step() + 1;
     if verbosity == Verbosity::Verbose {
@@ -794,7 +669,7 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<
     if let Some(frames) = frames {
         let listed = frames.finish()?;
         if let Some(fp) = animations {
-            match make_animations(fp, &listed, stop) {
+            match make_animations(fp, &listed, stop, threads_used) {
                 Ok(()) => {}
                 Err(err) => match crate::signals::Stopped::of(&err) {
                     Some(signal) => interrupted = Some(signal),

@@ -12,10 +12,11 @@ use serde::{Deserialize, Serialize};
 use swarm_scenario::{Limits, RawSlurm, SweepRun, SweepValue};
 
 use crate::checkpoint::{CHECKPOINT_FILE, RunPlan};
-use crate::cli::Verbosity;
+use crate::cli::{CollectOptions, Verbosity};
 use crate::guard::DirKind;
+use crate::load::available_memory;
 use crate::output::{is_nonempty_dir, read_trajectory, sha256_hex, write_atomic};
-use crate::run::{available_memory, execute};
+use crate::run::execute;
 
 /// `DIR/sweep.json`: the expanded sweep, which every task reads.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -209,10 +210,8 @@ fn run_dir_name(index: u64) -> String {
 }
 
 fn run_complete(run_dir: &Path) -> bool {
-    crate::guard::read_regular(&run_dir.join("run.json"), crate::run::MAX_MANIFEST_BYTES)
-        .ok()
-        .and_then(|b| serde_json::from_slice::<serde_json::Value>(&b).ok())
-        .is_some_and(|m| m["status"] == "complete")
+    crate::output::Manifest::read(run_dir)
+        .is_ok_and(|m| m.status == crate::output::RunStatus::Complete)
 }
 
 fn missing_runs(dir: &Path, index: &SweepIndex) -> Vec<u64> {
@@ -718,7 +717,7 @@ impl Metrics {
 fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
     let scenario_path = run_dir.join("scenario.ron");
     let (_, scenario) =
-        crate::run::load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
+        crate::load::load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
     let bounds = scenario.config.bounds;
     let sources = &scenario.config.sources.0;
     if sources.is_empty() {
@@ -765,31 +764,6 @@ fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
         },
         time_near: near_n as f64 / dist_n as f64,
     })
-}
-
-/// Options of `swarm sweep collect`.
-#[derive(Debug, Clone, clap::Args)]
-pub struct CollectOptions {
-    /// The sweep directory.
-    pub dir: PathBuf,
-    /// The metric to plot: final_distance, mean_distance, mean_speed or time_near.
-    #[arg(long, default_value = "mean_distance")]
-    pub metric: String,
-    /// The parameter on the x axis [default: the first].
-    #[arg(long)]
-    pub param: Option<String>,
-    /// Distance to a source that counts as near, for time_near.
-    #[arg(long, default_value_t = 0.1)]
-    pub near: f64,
-    /// The CSV to write [default: DIR/summary.csv].
-    #[arg(short, long)]
-    pub output: Option<PathBuf>,
-    /// The plot to write [default: DIR/summary.png].
-    #[arg(long)]
-    pub plot: Option<PathBuf>,
-    /// Replace the files given with -o and --plot when they exist.
-    #[arg(long)]
-    pub force: bool,
 }
 
 fn value_text(v: &SweepValue) -> String {
@@ -854,14 +828,22 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
             ranges(&missing)
         );
     }
-    let results: Vec<Result<Metrics>> = {
+    let threads = opts.threads.map_or_else(
+        || std::thread::available_parallelism().map_or(1, |n| n.get()),
+        usize::from,
+    );
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .context("cannot start the collect threads")?;
+    let results: Vec<Result<Metrics>> = pool.install(|| {
         use rayon::prelude::*;
         index
             .runs
             .par_iter()
             .map(|r| metrics(&opts.dir.join(&r.dir), opts.near))
             .collect()
-    };
+    });
     let mut csv = String::from("index,replicate,seed");
     for p in &index.parameters {
         csv.push(',');
