@@ -1,8 +1,8 @@
 //! The two precisions and the SIMD paths: f32 against f64 within the documented bounds, and
 //! `swarm run` in either precision and on every path.
 
-use swarm_bench::vehicle_world;
 use swarm_core::{Boundary, Pose, Precision, SimdPath, Simulation};
+use swarm_scenario::population::vehicle_world;
 
 use crate::util::{TempDir, load_scenario, scenario, swarm_ok};
 

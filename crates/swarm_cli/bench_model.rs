@@ -104,7 +104,12 @@ pub fn worker(
             agents,
             sources,
         } => {
-            let sim = swarm_bench::vehicle_sim(agents, sources, Boundary::SeedJump, precision);
+            let sim = swarm_scenario::population::vehicle_sim(
+                agents,
+                sources,
+                Boundary::SeedJump,
+                precision,
+            );
             (sim, precision, agents, sources)
         }
         Model::Scenario(path, set) => {

@@ -4,13 +4,13 @@
 //! mutual-sensing and noise cases: `cargo bench -p swarm_bench`.
 //!
 //! Designed to test the per-vehicle cost of each system and of the fused kernel; dataset:
-//! random 2a and 2b vehicles under the seed's light on a torus (`swarm_bench::seed_world`),
+//! random 2a and 2b vehicles under the seed's light on a torus (`swarm_scenario::population::seed_world`),
 //! 1,000 (one task, fixed costs show) and 100,000 (the task pool, bandwidth shows) of them;
 //! each measures one run of the system over every vehicle, parallelism inside the system.
 
 use criterion::{BenchmarkId, Criterion, Throughput, criterion_group, criterion_main};
-use swarm_bench::vehicle_sim;
 use swarm_core::{Boundary, Precision, SimSystems, Simulation};
+use swarm_scenario::population::vehicle_sim;
 
 /// One bench world: a simulation warmed up by two ticks.
 struct World {

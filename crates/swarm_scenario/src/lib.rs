@@ -28,6 +28,7 @@ mod error;
 mod kinds;
 mod load;
 mod overrides;
+pub mod population;
 mod raw;
 mod sweep;
 mod validate;

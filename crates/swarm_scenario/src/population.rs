@@ -1,15 +1,13 @@
-//! Worlds for swarm's benchmarks, shared by the criterion benches here and by `swarm bench`:
-//! random 2a and 2b vehicles on the seed's light or among K lights.
+//! Benchmark populations: random 2a and 2b vehicles on the seed's light or among K lights.
+//! `swarm bench` and the criterion benches of `crates/swarm_bench` measure these same worlds.
 
-#![forbid(unsafe_code)]
-
+use crate::{KindPreset, agent_rng, preset};
 use glam::DVec2;
 use rand::RngExt;
 use swarm_core::{
     AgentBody, Boundary, FieldShape, KindIndex, MutualSettings, NoiseSettings, Pose, Precision,
     SimConfig, SimState, Simulation, Source, Sources, VehicleKinds, WorldBounds,
 };
-use swarm_scenario::{KindPreset, agent_rng, preset};
 
 /// The configuration of [`vehicle_world`]: 2a and 2b kinds in the seed's 2 × 2 world with
 /// edge rule `boundary`; for `sources` = 1 under the seed's light, otherwise among that many
