@@ -494,146 +494,212 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
     outcome
 }
 
+/// A run under way: the simulation and the outputs written from it, with what a checkpoint
+/// of it needs.
+struct Running<'a> {
+    plan: &'a RunPlan,
+    sim: Simulation,
+    trajectory: TrajectoryWriter,
+    frames: Option<FrameWriter>,
+    /// Seconds spent stepping, over every session of the run.
+    simulate_seconds: f64,
+    /// The poses of the last step copied out, reused from step to step.
+    poses: Vec<swarm_core::Pose>,
+    run_id: String,
+    scenario_sha256: String,
+    started_unix: f64,
+}
+
+impl<'a> Running<'a> {
+    /// Builds the world and writes step 0, or restores a checkpoint and reopens its outputs.
+    fn start(job: &Job<'a>, resume: Option<Checkpoint>, manifest: &Manifest) -> Result<Self> {
+        let (plan, scenario) = (job.plan, job.scenario);
+        let threads = manifest.settings.threads;
+        let initial = scenario.initial_state();
+        let drawn = plan.frames.is_some();
+        let bodies: Vec<_> = initial
+            .agents
+            .iter()
+            .filter(|_| drawn)
+            .map(|a| a.body)
+            .collect();
+        let trajectory_path = plan.out_dir.join(plan.trajectory_format.file_name());
+        let mut poses = Vec::new();
+        let (sim, trajectory, frames, simulate_seconds) = match resume {
+            None => {
+                let mut sim = Simulation::new(scenario.config.clone(), initial);
+                let mut trajectory = TrajectoryWriter::create(
+                    &trajectory_path,
+                    plan.trajectory_format,
+                    plan.record_ids.clone(),
+                    crate::output::n_records(plan.steps, plan.record_every),
+                    scenario.n_agents,
+                )?;
+                sim.poses_into(&mut poses);
+                check_finite(0, &poses)?;
+                trajectory.record(0, &poses)?;
+                let frames = match &plan.frames {
+                    Some(fp) => Some(FrameWriter::start(
+                        fp,
+                        &scenario.config,
+                        &bodies,
+                        &poses,
+                        threads,
+                        None,
+                    )?),
+                    None => None,
+                };
+                (sim, trajectory, frames, 0.0)
+            }
+            Some(ck) => {
+                let start: Vec<_> = initial
+                    .agents
+                    .iter()
+                    .filter(|_| drawn)
+                    .map(|a| a.pose)
+                    .collect();
+                drop(initial);
+                let sim = Simulation::try_new(scenario.config.clone(), ck.state)
+                    .context("the checkpoint's state does not fit its scenario")?;
+                let trajectory = TrajectoryWriter::resume(
+                    &trajectory_path,
+                    ck.trajectory_len,
+                    ck.trajectory_xxh3,
+                    plan.trajectory_format,
+                    plan.record_ids.clone(),
+                )?;
+                let frames = match (&plan.frames, &ck.frames) {
+                    (Some(fp), Some(saved)) => Some(FrameWriter::start(
+                        fp,
+                        &scenario.config,
+                        &bodies,
+                        &start,
+                        threads,
+                        Some(saved),
+                    )?),
+                    (None, None) => None,
+                    _ => bail!("the checkpoint's frames do not match its settings"),
+                };
+                (sim, trajectory, frames, ck.simulate_seconds)
+            }
+        };
+        Ok(Running {
+            plan,
+            sim,
+            trajectory,
+            frames,
+            simulate_seconds,
+            poses,
+            run_id: manifest.run_id.clone(),
+            scenario_sha256: job.scenario_sha256.clone(),
+            started_unix: manifest.timings.started_unix,
+        })
+    }
+
+    /// One step: the tick, then its trajectory rows and frame, when due.
+    fn advance(&mut self, step: u64) -> Result<()> {
+        let t = Instant::now();
+        self.sim.tick();
+        self.simulate_seconds += t.elapsed().as_secs_f64();
+        let last = step == self.plan.steps;
+        let record = step.is_multiple_of(self.plan.record_every) || last;
+        if record || self.frames.is_some() {
+            self.sim.poses_into(&mut self.poses);
+            check_finite(step, &self.poses)?;
+        }
+        if record {
+            self.trajectory.record(step, &self.poses)?;
+        }
+        if let Some(frames) = &mut self.frames {
+            frames.after_step(step, last, &self.poses)?;
+        }
+        Ok(())
+    }
+
+    /// Syncs every output and writes `checkpoint.bin` for the step reached.
+    fn checkpoint(&mut self) -> Result<()> {
+        let (trajectory_len, trajectory_xxh3) = self.trajectory.sync()?;
+        let frames = match &mut self.frames {
+            Some(f) => Some(f.sync()?),
+            None => None,
+        };
+        Checkpoint {
+            run_id: self.run_id.clone(),
+            scenario_sha256: self.scenario_sha256.clone(),
+            plan: self.plan.clone(),
+            state: self.sim.snapshot(),
+            trajectory_len,
+            trajectory_xxh3,
+            frames,
+            simulate_seconds: self.simulate_seconds,
+            started_unix: self.started_unix,
+        }
+        .write(&self.plan.out_dir)
+    }
+
+    /// Closes the outputs once the steps are done or a signal stopped them: a checkpoint when
+    /// stopped (or before animations, which a signal may stop too), the frame list, the
+    /// animations. Returns the frames written and the signal that stopped the run, if any.
+    fn finish(
+        mut self,
+        mut interrupted: Option<i32>,
+        stop: &StopSignal,
+        threads: usize,
+    ) -> Result<(usize, Option<i32>)> {
+        let animations = self
+            .plan
+            .frames
+            .as_ref()
+            .filter(|fp| interrupted.is_none() && (fp.gif.is_some() || fp.mp4.is_some()));
+        if interrupted.is_some() || animations.is_some() {
+            self.checkpoint()?;
+        } else {
+            self.trajectory.sync()?;
+        }
+        let Some(frames) = self.frames.take() else {
+            return Ok((0, interrupted));
+        };
+        let listed = frames.finish()?;
+        if let Some(fp) = animations
+            && let Err(err) = make_animations(fp, &listed, stop, threads)
+        {
+            match crate::signals::Stopped::of(&err) {
+                Some(signal) => interrupted = Some(signal),
+                None => return Err(err),
+            }
+        }
+        Ok((listed.len(), interrupted))
+    }
+}
+
 /// The body of [`execute`] once `run.json` exists: builds or restores the simulation, runs
 /// it to the final step and finishes the outputs and `manifest`.
-fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<ExitCode> {
-    let Job {
-        plan,
-        scenario,
-        scenario_sha256,
-        resume,
-        simd,
-        started,
-        verbosity,
-    } = job;
-    let out_dir = &plan.out_dir;
-    let steps = plan.steps;
-    let threads_used = manifest.settings.threads;
-    let started_unix = manifest.timings.started_unix;
-    let run_id = manifest.run_id.clone();
-
-    let initial = scenario.initial_state();
-    let bodies: Vec<_> = match plan.frames {
-        Some(_) => initial.agents.iter().map(|a| a.body).collect(),
-        None => Vec::new(),
-    };
-    let trajectory_path = out_dir.join(plan.trajectory_format.file_name());
-    let mut poses = Vec::new();
-    let start: Vec<_> = match plan.frames {
-        Some(_) => initial.agents.iter().map(|a| a.pose).collect(),
-        None => Vec::new(),
-    };
-    let (mut sim, mut trajectory, mut frames, mut simulate_seconds) = match resume {
-        None => {
-            let mut sim = Simulation::new(scenario.config.clone(), initial);
-            let mut trajectory = TrajectoryWriter::create(
-                &trajectory_path,
-                plan.trajectory_format,
-                plan.record_ids.clone(),
-                crate::output::n_records(steps, plan.record_every),
-                scenario.n_agents,
-            )?;
-            sim.poses_into(&mut poses);
-            check_finite(0, &poses)?;
-            trajectory.record(0, &poses)?;
-            let frames = match &plan.frames {
-                Some(fp) => Some(FrameWriter::start(
-                    fp,
-                    &scenario.config,
-                    &bodies,
-                    &poses,
-                    threads_used,
-                    None,
-                )?),
-                None => None,
-            };
-            (sim, trajectory, frames, 0.0)
-        }
-        Some(ck) => {
-            drop(initial);
-            let sim = Simulation::try_new(scenario.config.clone(), ck.state)
-                .context("the checkpoint's state does not fit its scenario")?;
-            let trajectory = TrajectoryWriter::resume(
-                &trajectory_path,
-                ck.trajectory_len,
-                ck.trajectory_xxh3,
-                plan.trajectory_format,
-                plan.record_ids.clone(),
-            )?;
-            let frames = match (&plan.frames, &ck.frames) {
-                (Some(fp), Some(saved)) => Some(FrameWriter::start(
-                    fp,
-                    &scenario.config,
-                    &bodies,
-                    &start,
-                    threads_used,
-                    Some(saved),
-                )?),
-                (None, None) => None,
-                _ => bail!("the checkpoint's frames do not match its settings"),
-            };
-            (sim, trajectory, frames, ck.simulate_seconds)
-        }
-    };
-    drop(bodies);
-    drop(start);
-    if let Some(path) = simd {
-        sim.set_simd_path(path);
+fn simulate(mut job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<ExitCode> {
+    let (plan, verbosity) = (job.plan, job.verbosity);
+    let (out_dir, steps) = (&plan.out_dir, plan.steps);
+    let threads = manifest.settings.threads;
+    let resume = job.resume.take();
+    let mut run = Running::start(&job, resume, manifest)?;
+    if let Some(path) = job.simd {
+        run.sim.set_simd_path(path);
     }
-    manifest.settings.simd = sim.simd_path().name().to_string();
+    manifest.settings.simd = run.sim.simd_path().name().to_string();
     manifest.write(out_dir)?;
-    let first = sim.step() + 1;
+    let first = run.sim.step() + 1;
     if verbosity == Verbosity::Verbose {
         eprintln!(
-            "running {} agents from step {} to {steps} on {threads_used} threads into {}",
-            scenario.n_agents,
+            "running {} agents from step {} to {steps} on {threads} threads into {}",
+            job.scenario.n_agents,
             first - 1,
             out_dir.display()
         );
     }
 
+    // A signal is noticed at the end of a step.
     let progress = progress_bar(steps, first - 1, verbosity);
     let mut interrupted = None;
-    let checkpoint_now = |sim: &mut Simulation,
-                          trajectory: &mut TrajectoryWriter,
-                          frames: &mut Option<FrameWriter>,
-                          simulate_seconds: f64|
-     -> Result<()> {
-        let (trajectory_len, trajectory_xxh3) = trajectory.sync()?;
-        let frames = match frames {
-            Some(f) => Some(f.sync()?),
-            None => None,
-        };
-        Checkpoint {
-            run_id: run_id.clone(),
-            scenario_sha256: scenario_sha256.clone(),
-            plan: plan.clone(),
-            state: sim.snapshot(),
-            trajectory_len,
-            trajectory_xxh3,
-            frames,
-            simulate_seconds,
-            started_unix,
-        }
-        .write(out_dir)
-    };
     for step in first..=steps {
-        let t = Instant::now();
-        sim.tick();
-        simulate_seconds += t.elapsed().as_secs_f64();
-        let record = step.is_multiple_of(plan.record_every) || step == steps;
-        if record || frames.is_some() {
-            sim.poses_into(&mut poses);
-        }
-        if record || frames.is_some() {
-            check_finite(step, &poses)?;
-        }
-        if record {
-            trajectory.record(step, &poses)?;
-        }
-        if let Some(frames) = &mut frames {
-            frames.after_step(step, step == steps, &poses)?;
-        }
+        run.advance(step)?;
         if let Some(bar) = &progress {
             bar.set_position(step);
         }
@@ -646,7 +712,7 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<
             .is_some_and(|k| step.is_multiple_of(k))
             && step < steps
         {
-            checkpoint_now(&mut sim, &mut trajectory, &mut frames, simulate_seconds)?;
+            run.checkpoint()?;
             manifest.step = step;
             manifest.write(out_dir)?;
         }
@@ -654,34 +720,32 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<
     if let Some(bar) = progress {
         bar.finish_and_clear();
     }
-    let done = sim.step();
-    // Assembling animations can take long; a checkpoint before it lets a signal during it
-    // stop the run as `interrupted`, for `swarm resume` to assemble them again.
-    let animations = plan
-        .frames
-        .as_ref()
-        .filter(|fp| interrupted.is_none() && (fp.gif.is_some() || fp.mp4.is_some()));
-    if interrupted.is_some() || animations.is_some() {
-        checkpoint_now(&mut sim, &mut trajectory, &mut frames, simulate_seconds)?;
-    } else {
-        trajectory.sync()?;
+    let done = run.sim.step();
+    let simulate_seconds = run.simulate_seconds;
+    let (frames_written, interrupted) = run.finish(interrupted, stop, threads)?;
+    if let Some(info) = &mut manifest.frames {
+        info.count = frames_written;
     }
-    if let Some(frames) = frames {
-        let listed = frames.finish()?;
-        if let Some(fp) = animations {
-            match make_animations(fp, &listed, stop, threads_used) {
-                Ok(()) => {}
-                Err(err) => match crate::signals::Stopped::of(&err) {
-                    Some(signal) => interrupted = Some(signal),
-                    None => return Err(err),
-                },
-            }
-        }
-        if let Some(info) = &mut manifest.frames {
-            info.count = listed.len();
-        }
-    }
+    finish_manifest(
+        manifest,
+        out_dir,
+        interrupted,
+        done,
+        simulate_seconds,
+        job.started,
+    )?;
+    report(&job, manifest, interrupted, done)
+}
 
+/// Writes the final `run.json`: its status, step and timings.
+fn finish_manifest(
+    manifest: &mut Manifest,
+    out_dir: &Path,
+    interrupted: Option<i32>,
+    done: u64,
+    simulate_seconds: f64,
+    started: Instant,
+) -> Result<()> {
     manifest.status = if interrupted.is_some() {
         RunStatus::Interrupted
     } else {
@@ -696,11 +760,24 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<
     } else {
         0.0
     };
-    manifest.write(out_dir).context("cannot finish the run")?;
+    manifest.write(out_dir).context("cannot finish the run")
+}
+
+/// The run's last words: how to resume it when a signal stopped it, or, once complete, its
+/// checkpoint removed and a summary line. The exit code.
+fn report(
+    job: &Job<'_>,
+    manifest: &Manifest,
+    interrupted: Option<i32>,
+    done: u64,
+) -> Result<ExitCode> {
+    let out_dir = &job.plan.out_dir;
+    let quiet = job.verbosity == Verbosity::Quiet;
     if let Some(signal) = interrupted {
-        if verbosity != Verbosity::Quiet {
+        if !quiet {
             eprintln!(
-                "interrupted by signal {signal} after step {done} of {steps}; `swarm resume {}` continues it",
+                "interrupted by signal {signal} after step {done} of {}; `swarm resume {}` continues it",
+                job.plan.steps,
                 out_dir.display()
             );
         }
@@ -708,19 +785,18 @@ fn simulate(job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Result<
     }
     // A complete run needs no checkpoint.
     let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
-    if verbosity != Verbosity::Quiet {
+    if !quiet {
         eprintln!(
             "{} agents, {done} steps in {:.3} s ({:.3} s of it simulating, {:.0} steps/s) -> {}",
-            scenario.n_agents,
+            job.scenario.n_agents,
             manifest.timings.wall_seconds,
-            simulate_seconds,
+            manifest.timings.simulate_seconds,
             manifest.timings.steps_per_second,
             out_dir.display()
         );
     }
     Ok(ExitCode::SUCCESS)
 }
-
 /// A new run's identity: unique across runs and machines in practice (the time, the process
 /// and the directory, hashed), and never reused by a resume.
 fn new_run_id(out_dir: &Path) -> String {

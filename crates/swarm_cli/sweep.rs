@@ -700,15 +700,54 @@ struct Metrics {
     time_near: f64,
 }
 
-const METRICS: [&str; 4] = ["final_distance", "mean_distance", "mean_speed", "time_near"];
+/// The metrics `collect` computes, in the summary's column order.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Metric {
+    FinalDistance,
+    MeanDistance,
+    MeanSpeed,
+    TimeNear,
+}
+
+impl Metric {
+    const ALL: [Metric; 4] = [
+        Metric::FinalDistance,
+        Metric::MeanDistance,
+        Metric::MeanSpeed,
+        Metric::TimeNear,
+    ];
+
+    /// Its name, as `--metric` and the summary's header spell it.
+    fn name(self) -> &'static str {
+        match self {
+            Metric::FinalDistance => "final_distance",
+            Metric::MeanDistance => "mean_distance",
+            Metric::MeanSpeed => "mean_speed",
+            Metric::TimeNear => "time_near",
+        }
+    }
+
+    fn from_name(name: &str) -> Result<Self> {
+        Self::ALL
+            .into_iter()
+            .find(|m| m.name() == name)
+            .with_context(|| {
+                let names: Vec<&str> = Self::ALL.iter().map(|m| m.name()).collect();
+                format!(
+                    "unknown metric {name:?}; the metrics are {}",
+                    names.join(", ")
+                )
+            })
+    }
+}
 
 impl Metrics {
-    fn get(&self, name: &str) -> f64 {
-        match name {
-            "final_distance" => self.final_distance,
-            "mean_distance" => self.mean_distance,
-            "mean_speed" => self.mean_speed,
-            _ => self.time_near,
+    fn get(&self, metric: Metric) -> f64 {
+        match metric {
+            Metric::FinalDistance => self.final_distance,
+            Metric::MeanDistance => self.mean_distance,
+            Metric::MeanSpeed => self.mean_speed,
+            Metric::TimeNear => self.time_near,
         }
     }
 }
@@ -772,17 +811,42 @@ fn value_text(v: &SweepValue) -> String {
 
 /// `swarm sweep collect`.
 pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> {
-    if !METRICS.contains(&opts.metric.as_str()) {
-        bail!(
-            "unknown metric {:?}; the metrics are {}",
-            opts.metric,
-            METRICS.join(", ")
-        );
-    }
+    let metric = Metric::from_name(&opts.metric)?;
     if !(opts.near.is_finite() && opts.near > 0.0) {
         bail!("--near must be a positive distance");
     }
     let index = SweepIndex::read(&opts.dir)?;
+    check_collect_outputs(opts)?;
+    let param = parameter_column(&index, opts.param.as_deref())?;
+    let missing = missing_runs(&opts.dir, &index);
+    if !missing.is_empty() {
+        bail!(
+            "{} of {} runs are missing or incomplete ({}); finish them with `swarm sweep` on the same sweep file and directory",
+            missing.len(),
+            index.runs.len(),
+            ranges(&missing)
+        );
+    }
+    let metrics = every_run_metrics(opts, &index)?;
+    let csv_path = opts
+        .output
+        .clone()
+        .unwrap_or_else(|| opts.dir.join("summary.csv"));
+    write_atomic(&csv_path, summary_csv(&index, &metrics).as_bytes())?;
+    let plot_path = opts
+        .plot
+        .clone()
+        .unwrap_or_else(|| opts.dir.join("summary.png"));
+    write_atomic(&plot_path, &summary_plot(&index, &metrics, param, metric)?)?;
+    if verbosity != Verbosity::Quiet {
+        eprintln!("wrote {} and {}", csv_path.display(), plot_path.display());
+    }
+    Ok(ExitCode::SUCCESS)
+}
+
+/// Refuses `-o` and `--plot` files that would replace the sweep's own files, lie inside its
+/// runs, or exist without `--force`.
+fn check_collect_outputs(opts: &CollectOptions) -> Result<()> {
     let protected: Vec<PathBuf> = ["sweep.json", "sweep.ron", "base.ron", "sweep.sbatch"]
         .iter()
         .map(|f| opts.dir.join(f))
@@ -804,8 +868,13 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
             crate::guard::check_file_output(flag, file, opts.force, &protected)?;
         }
     }
-    let param = match &opts.param {
-        Some(p) => Some(
+    Ok(())
+}
+
+/// The parameter on the plot's x axis: `--param`, or the first, or none (replicates).
+fn parameter_column(index: &SweepIndex, param: Option<&str>) -> Result<Option<usize>> {
+    match param {
+        Some(p) => Ok(Some(
             index
                 .parameters
                 .iter()
@@ -816,18 +885,13 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
                         index.parameters.join(", ")
                     )
                 })?,
-        ),
-        None => (!index.parameters.is_empty()).then_some(0),
-    };
-    let missing = missing_runs(&opts.dir, &index);
-    if !missing.is_empty() {
-        bail!(
-            "{} of {} runs are missing or incomplete ({}); finish them with `swarm sweep` on the same sweep file and directory",
-            missing.len(),
-            index.runs.len(),
-            ranges(&missing)
-        );
+        )),
+        None => Ok((!index.parameters.is_empty()).then_some(0)),
     }
+}
+
+/// Every run's metrics, in index order, read on a pool of `--threads`.
+fn every_run_metrics(opts: &CollectOptions, index: &SweepIndex) -> Result<Vec<Metrics>> {
     let threads = opts.threads.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         usize::from,
@@ -836,39 +900,61 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
         .num_threads(threads)
         .build()
         .context("cannot start the collect threads")?;
-    let results: Vec<Result<Metrics>> = pool.install(|| {
+    let each: Vec<Result<Metrics>> = pool.install(|| {
         use rayon::prelude::*;
         index
             .runs
             .par_iter()
-            .map(|r| metrics(&opts.dir.join(&r.dir), opts.near))
+            .map(|r| {
+                metrics(&opts.dir.join(&r.dir), opts.near)
+                    .with_context(|| format!("run {}", r.run.index))
+            })
             .collect()
     });
+    // The first failure in index order is the one reported, whatever the threads did.
+    each.into_iter().collect()
+}
+
+/// `summary.csv`: `index,replicate,seed`, the parameters, then every metric, a row per run.
+fn summary_csv(index: &SweepIndex, metrics: &[Metrics]) -> String {
     let mut csv = String::from("index,replicate,seed");
     for p in &index.parameters {
         csv.push(',');
         csv.push_str(&csv_field(p));
     }
-    for m in METRICS {
+    for m in Metric::ALL {
         csv.push(',');
-        csv.push_str(m);
+        csv.push_str(m.name());
     }
     csv.push('\n');
-    let mut points = Vec::new();
-    let mut categories: BTreeMap<String, usize> = BTreeMap::new();
-    let mut numeric = true;
-    for (entry, res) in index.runs.iter().zip(results) {
-        let m = res.with_context(|| format!("run {}", entry.run.index))?;
+    for (entry, m) in index.runs.iter().zip(metrics) {
         let r = &entry.run;
         csv.push_str(&format!("{},{},{}", r.index, r.replicate, r.seed));
         for v in &r.values {
             csv.push(',');
             csv.push_str(&csv_field(&value_text(v)));
         }
-        for name in METRICS {
-            csv.push_str(&format!(",{}", m.get(name)));
+        for metric in Metric::ALL {
+            csv.push_str(&format!(",{}", m.get(metric)));
         }
         csv.push('\n');
+    }
+    csv
+}
+
+/// `summary.png`: `metric` of every run against parameter `param` (or the replicate). Text
+/// values are placed at 0, 1, 2, … in the order they first appear.
+fn summary_plot(
+    index: &SweepIndex,
+    metrics: &[Metrics],
+    param: Option<usize>,
+    metric: Metric,
+) -> Result<Vec<u8>> {
+    let mut points = Vec::new();
+    let mut categories: BTreeMap<String, usize> = BTreeMap::new();
+    let mut numeric = true;
+    for (entry, m) in index.runs.iter().zip(metrics) {
+        let r = &entry.run;
         let x_label = match param {
             Some(k) => value_text(&r.values[k]),
             None => r.replicate.to_string(),
@@ -884,15 +970,8 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
         };
         let next = categories.len();
         categories.entry(x_label.clone()).or_insert(next);
-        points.push((x, x_label, m.get(&opts.metric)));
+        points.push((x, x_label, m.get(metric)));
     }
-    let csv_path = opts
-        .output
-        .clone()
-        .unwrap_or_else(|| opts.dir.join("summary.csv"));
-    write_atomic(&csv_path, csv.as_bytes())?;
-
-    // Text values are placed at 0, 1, 2, … in the order they first appear.
     let labels: Option<Vec<String>> = (!numeric).then(|| {
         let mut v: Vec<(usize, String)> = categories.iter().map(|(k, i)| (*i, k.clone())).collect();
         v.sort();
@@ -912,26 +991,17 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
         })
         .collect();
     let x_name = param.map_or("replicate".to_string(), |k| index.parameters[k].clone());
-    let title = format!("{}: {} against {x_name}", index.sweep_file, opts.metric);
+    let title = format!("{}: {} against {x_name}", index.sweep_file, metric.name());
     let canvas = swarm_render::plot_metric(
         &xy,
         labels.as_deref(),
         &x_name,
-        &opts.metric,
+        metric.name(),
         &title,
         900,
         600,
     )?;
-    let png = swarm_render::encode_png(&canvas).context("cannot encode the plot")?;
-    let plot_path = opts
-        .plot
-        .clone()
-        .unwrap_or_else(|| opts.dir.join("summary.png"));
-    write_atomic(&plot_path, &png)?;
-    if verbosity != Verbosity::Quiet {
-        eprintln!("wrote {} and {}", csv_path.display(), plot_path.display());
-    }
-    Ok(ExitCode::SUCCESS)
+    swarm_render::encode_png(&canvas).context("cannot encode the plot")
 }
 
 /// Quotes a CSV field when it holds a comma or a quote.

@@ -88,6 +88,22 @@ fn at_field(field: &str) -> String {
     }
 }
 
+/// Why a `--set` value does not parse.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+#[error("{0}")]
+pub struct ValueError(pub String);
+
+/// Why a Slurm partition name or time limit cannot go into a job script.
+#[derive(Debug, Clone, PartialEq, Eq, thiserror::Error)]
+pub enum SlurmWordError {
+    /// Empty, or longer than 128 characters.
+    #[error("must be 1 to 128 characters")]
+    Length,
+    /// It holds a character other than letters, digits and `_ - . , : +`.
+    #[error("holds {0:?}; a Slurm partition or time may use only letters, digits and _ - . , : +")]
+    Character(char),
+}
+
 /// User text as it appears in a message: quoted, with control and bidirectional characters
 /// escaped, and cut to its first 60 characters.
 pub(crate) fn shown(text: &str) -> String {

@@ -33,7 +33,7 @@ mod raw;
 mod sweep;
 mod validate;
 
-pub use error::ScenarioError;
+pub use error::{ScenarioError, SlurmWordError, ValueError};
 pub use kinds::{KIND_NAMES, KindPreset, preset};
 pub use load::{
     MAX_NESTING, MAX_SCENARIO_BYTES, parse_ron, parse_scenario, read_scenario_file, to_ron,

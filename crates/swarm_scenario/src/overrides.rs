@@ -7,7 +7,7 @@
 
 use serde_json::Value;
 
-use crate::error::{ScenarioError, shown};
+use crate::error::{ScenarioError, ValueError, shown};
 use crate::raw::RawScenario;
 
 /// One parsed override.
@@ -57,8 +57,8 @@ impl Override {
     }
 
     /// Parses a value written as on the command line (`0.5`, `Torus`, `Gaussian(sigma: 1)`).
-    pub fn parse_value(text: &str) -> Result<Value, String> {
-        parse_value(text.trim())
+    pub fn parse_value(text: &str) -> Result<Value, ValueError> {
+        parse_value(text.trim()).map_err(ValueError)
     }
 
     /// The override's path as written.

@@ -5,7 +5,7 @@ use std::path::{Path, PathBuf};
 
 use serde::{Deserialize, Serialize};
 
-use crate::error::ScenarioError;
+use crate::error::{ScenarioError, SlurmWordError};
 use crate::overrides::{Override, apply_overrides};
 use crate::raw::RawScenario;
 use crate::validate::{Limits, derive_seed, validate};
@@ -216,17 +216,15 @@ fn overlap(a: &str, b: &str) -> Option<&'static str> {
 /// Checks a Slurm partition name or time limit before it goes into a job script: letters,
 /// digits and `_ - . , : +` only, so that no value can end a `#SBATCH` line or add a
 /// command to it.
-pub fn check_slurm_word(value: &str) -> Result<(), String> {
+pub fn check_slurm_word(value: &str) -> Result<(), SlurmWordError> {
     if value.is_empty() || value.len() > 128 {
-        return Err("must be 1 to 128 characters".to_string());
+        return Err(SlurmWordError::Length);
     }
     match value
         .chars()
         .find(|c| !(c.is_ascii_alphanumeric() || "_-.,:+".contains(*c)))
     {
-        Some(c) => Err(format!(
-            "holds {c:?}; a Slurm partition or time may use only letters, digits and _ - . , : +"
-        )),
+        Some(c) => Err(SlurmWordError::Character(c)),
         None => Ok(()),
     }
 }
@@ -356,7 +354,8 @@ pub fn parse_sweep(path: &Path, bytes: &[u8], limits: Limits) -> Result<Sweep, S
     if let Some(slurm) = &raw.slurm {
         for (field, value) in [("partition", &slurm.partition), ("time", &slurm.time)] {
             if let Some(value) = value {
-                check_slurm_word(value).map_err(|m| err(path, &format!("slurm.{field}"), m))?;
+                check_slurm_word(value)
+                    .map_err(|e| err(path, &format!("slurm.{field}"), e.to_string()))?;
             }
         }
     }
