@@ -115,7 +115,6 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
         return Err(PlotError::Empty);
     }
     register_font();
-
     let chosen: Vec<usize> = if paths.len() <= MAX_PLOTTED_AGENTS {
         (0..paths.len()).collect()
     } else {
@@ -123,20 +122,17 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             .map(|k| k * paths.len() / MAX_PLOTTED_AGENTS)
             .collect()
     };
-    let bounds = input.bounds;
-    // Distances are to the nearest source shining at that step, where it is then.
-    let nearest = |step: u64, p: DVec2| nearest_source_distance(input.sources, &bounds, step, p);
-    // Fixed sources make the shaded field; sources that move or switch are drawn as their
-    // track over the run instead, ending in a marker where they are at the last step.
-    let (fixed, moving): (Vec<Source>, Vec<Source>) =
-        input.sources.iter().cloned().partition(Source::is_static);
     let last_step = paths
         .iter()
         .filter_map(|(_, p)| p.last().map(|r| r.0))
         .max()
         .unwrap_or(0)
         .max(1);
-
+    let plot = RunPlot {
+        input,
+        chosen,
+        last_step,
+    };
     let mut buffer = vec![255u8; width as usize * height as usize * 3];
     {
         let root = BitMapBackend::with_buffer(&mut buffer, (width, height)).into_drawing_area();
@@ -144,10 +140,47 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
         let root = root.titled(input.title, ("sans-serif", 22)).map_err(err)?;
         let (left, right) = root.split_horizontally(width * 11 / 20);
         let panels = right.split_evenly((2, 1));
+        plot.paths_over_the_field(&left)?;
+        plot.coordinates(&panels[0])?;
+        if !input.sources.is_empty() {
+            plot.distances(&panels[1])?;
+        }
+        root.present().map_err(err)?;
+    }
+    Ok(Canvas::from_raw(width, height, buffer))
+}
 
-        // The paths over the field.
+/// One panel of [`plot_run`].
+type Panel<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
+
+/// What the panels of [`plot_run`] share: the input, the agents drawn (at most
+/// [`MAX_PLOTTED_AGENTS`], evenly spread) and the last recorded step.
+struct RunPlot<'a, 'i> {
+    input: &'a PlotInput<'i>,
+    chosen: Vec<usize>,
+    last_step: u64,
+}
+
+impl RunPlot<'_, '_> {
+    /// Distance to the nearest source shining at `step`, where it is then.
+    fn nearest(&self, step: u64, p: DVec2) -> f64 {
+        nearest_source_distance(self.input.sources, &self.input.bounds, step, p)
+    }
+
+    /// The paths over the field of the fixed sources; sources that move or switch are drawn
+    /// as their track over the run instead, ending in a marker where they are at the last
+    /// step.
+    fn paths_over_the_field(&self, left: &Panel<'_>) -> Result<(), PlotError> {
+        let (input, bounds, paths, last_step) = (
+            self.input,
+            self.input.bounds,
+            self.input.paths,
+            self.last_step,
+        );
+        let (fixed, moving): (Vec<Source>, Vec<Source>) =
+            input.sources.iter().cloned().partition(Source::is_static);
         let (min, max) = (bounds.min, bounds.max);
-        let mut chart = ChartBuilder::on(&left)
+        let mut chart = ChartBuilder::on(left)
             .margin(12)
             .x_label_area_size(36)
             .y_label_area_size(44)
@@ -191,7 +224,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 .map_err(err)?;
         }
         let mut labelled = vec![false; input.kind_names.len() + 1];
-        for &i in &chosen {
+        for &i in &self.chosen {
             let (kind, path) = &paths[i];
             let c = rgb(color::kind_color(*kind));
             for piece in unbroken(path, max - min) {
@@ -243,10 +276,15 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
                 .map_err(err)?;
         }
         draw_legend(&mut chart)?;
+        Ok(())
+    }
 
-        // x(t) and y(t).
+    /// x(t) and y(t) of the agents drawn.
+    fn coordinates(&self, panel: &Panel<'_>) -> Result<(), PlotError> {
+        let (bounds, paths, last_step) = (self.input.bounds, self.input.paths, self.last_step);
+        let (min, max) = (bounds.min, bounds.max);
         let (lo, hi) = (min.x.min(min.y), max.x.max(max.y));
-        let mut coords = ChartBuilder::on(&panels[0])
+        let mut coords = ChartBuilder::on(panel)
             .margin(12)
             .x_label_area_size(30)
             .y_label_area_size(44)
@@ -259,7 +297,7 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             .x_label_formatter(&|v| format!("{v:.0}"))
             .draw()
             .map_err(err)?;
-        for (n, &i) in chosen.iter().enumerate() {
+        for (n, &i) in self.chosen.iter().enumerate() {
             let (kind, path) = &paths[i];
             let c = rgb(color::kind_color(*kind));
             let xs = path.iter().map(|(t, p)| (*t as f64, p.x));
@@ -278,59 +316,62 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
             }
         }
         draw_legend(&mut coords)?;
-
-        // Distance to the nearest source.
-        if !input.sources.is_empty() {
-            let dmax = paths
-                .iter()
-                .flat_map(|(_, p)| p.iter().map(|(t, q)| nearest(*t, *q)))
-                .filter(|d| d.is_finite())
-                .fold(0.0, f64::max)
-                .max(1e-9);
-            let mut dist = ChartBuilder::on(&panels[1])
-                .margin(12)
-                .x_label_area_size(30)
-                .y_label_area_size(44)
-                .build_cartesian_2d(0.0..last_step as f64, 0.0..dmax * 1.05)
-                .map_err(err)?;
-            dist.configure_mesh()
-                .x_desc("step")
-                .y_desc("distance to nearest source")
-                .x_label_formatter(&|v| format!("{v:.0}"))
-                .draw()
-                .map_err(err)?;
-            for &i in &chosen {
-                let (kind, path) = &paths[i];
-                let c = rgb(color::kind_color(*kind));
-                let line = path
-                    .iter()
-                    .map(|(t, p)| (*t as f64, nearest(*t, *p)))
-                    .filter(|(_, d)| d.is_finite());
-                dist.draw_series(segments(line, c.stroke_width(2)))
-                    .map_err(err)?;
-            }
-            if paths.len() > chosen.len() {
-                // The mean over every agent, for large runs.
-                let steps: Vec<u64> = paths[0].1.iter().map(|r| r.0).collect();
-                // Steps when no source shines have no distance and no point.
-                let mean = steps.iter().enumerate().filter_map(|(k, t)| {
-                    let (sum, n) = paths
-                        .iter()
-                        .filter_map(|(_, p)| p.get(k).map(|r| nearest(r.0, r.1)))
-                        .filter(|d| d.is_finite())
-                        .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
-                    (n > 0).then(|| (*t as f64, sum / n as f64))
-                });
-                dist.draw_series(segments(mean, BLACK.stroke_width(3)))
-                    .map_err(err)?
-                    .label("mean over all agents")
-                    .legend(line_key(BLACK.stroke_width(3)));
-                draw_legend(&mut dist)?;
-            }
-        }
-        root.present().map_err(err)?;
+        Ok(())
     }
-    Ok(Canvas::from_raw(width, height, buffer))
+
+    /// The distance to the nearest shining source, and its mean over every agent when not
+    /// all are drawn.
+    fn distances(&self, panel: &Panel<'_>) -> Result<(), PlotError> {
+        let (paths, last_step) = (self.input.paths, self.last_step);
+        let nearest = |step: u64, p: DVec2| self.nearest(step, p);
+        let dmax = paths
+            .iter()
+            .flat_map(|(_, p)| p.iter().map(|(t, q)| nearest(*t, *q)))
+            .filter(|d| d.is_finite())
+            .fold(0.0, f64::max)
+            .max(1e-9);
+        let mut dist = ChartBuilder::on(panel)
+            .margin(12)
+            .x_label_area_size(30)
+            .y_label_area_size(44)
+            .build_cartesian_2d(0.0..last_step as f64, 0.0..dmax * 1.05)
+            .map_err(err)?;
+        dist.configure_mesh()
+            .x_desc("step")
+            .y_desc("distance to nearest source")
+            .x_label_formatter(&|v| format!("{v:.0}"))
+            .draw()
+            .map_err(err)?;
+        for &i in &self.chosen {
+            let (kind, path) = &paths[i];
+            let c = rgb(color::kind_color(*kind));
+            let line = path
+                .iter()
+                .map(|(t, p)| (*t as f64, nearest(*t, *p)))
+                .filter(|(_, d)| d.is_finite());
+            dist.draw_series(segments(line, c.stroke_width(2)))
+                .map_err(err)?;
+        }
+        if paths.len() > self.chosen.len() {
+            // The mean over every agent, for large runs.
+            let steps: Vec<u64> = paths[0].1.iter().map(|r| r.0).collect();
+            // Steps when no source shines have no distance and no point.
+            let mean = steps.iter().enumerate().filter_map(|(k, t)| {
+                let (sum, n) = paths
+                    .iter()
+                    .filter_map(|(_, p)| p.get(k).map(|r| nearest(r.0, r.1)))
+                    .filter(|d| d.is_finite())
+                    .fold((0.0, 0usize), |(s, n), d| (s + d, n + 1));
+                (n > 0).then(|| (*t as f64, sum / n as f64))
+            });
+            dist.draw_series(segments(mean, BLACK.stroke_width(3)))
+                .map_err(err)?
+                .label("mean over all agents")
+                .legend(line_key(BLACK.stroke_width(3)));
+            draw_legend(&mut dist)?;
+        }
+        Ok(())
+    }
 }
 
 /// A metric against a parameter: every run as a point, and the mean of the runs at each

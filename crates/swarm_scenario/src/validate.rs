@@ -13,7 +13,7 @@ use swarm_core::{
 
 use crate::error::ScenarioError;
 use crate::kinds::{KIND_NAMES, KindPreset, preset};
-use crate::raw::{RawKind, RawMotion, RawPoint, RawRender, RawScenario};
+use crate::raw::{RawKind, RawMotion, RawPoint, RawRender, RawScenario, RawVehicles};
 
 /// The default limit on the number of vehicles in one scenario.
 pub const DEFAULT_MAX_VEHICLES: u64 = 100_000_000;
@@ -213,6 +213,47 @@ pub const MAX_VEHICLE_ENTRIES: usize = 10_000;
 /// Validates a scenario; `path` names it in errors.
 pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenario, ScenarioError> {
     let ck = Checker { path };
+    let bounds = check_world(&ck, &raw)?;
+    let sources = check_sources(&ck, &raw)?;
+    let custom = check_kinds(&ck, &raw)?;
+    let Population {
+        kinds,
+        entries,
+        n_agents,
+    } = place_vehicles(&ck, &raw, &custom, &bounds, limits)?;
+    check_render(&ck, &raw)?;
+    let mutual = check_mutual(&ck, &raw, &bounds)?;
+    check_mutual_grids(&ck, &bounds, &kinds, &entries, mutual)?;
+    let noise = check_noise(&ck, &raw)?;
+    let precision = raw.precision.unwrap_or_default();
+    let mut config = SimConfig {
+        bounds,
+        sources: Sources(sources),
+        kinds: VehicleKinds(kinds),
+        mutual,
+        noise,
+        precision: Precision::F64,
+    };
+    if precision == Precision::F32 {
+        let corner = [bounds.min.x, bounds.min.y, bounds.max.x, bounds.max.y];
+        if corner.iter().any(|c| c.abs() > 1e30) {
+            return Err(ck.err(
+                "precision",
+                "F32 needs world corners within 1e30 of the origin",
+            ));
+        }
+        config.precision = precision;
+    }
+    Ok(Scenario {
+        raw,
+        config,
+        n_agents,
+        entries,
+    })
+}
+
+/// `steps` and `world`: the step limit, and a world of positive, finite size.
+fn check_world(ck: &Checker<'_>, raw: &RawScenario) -> Result<WorldBounds, ScenarioError> {
     if raw.steps > MAX_STEPS {
         return Err(ck.err(
             "steps",
@@ -231,22 +272,25 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             "max − min overflows; the world's width and height must be finite numbers",
         ));
     }
-    let bounds = WorldBounds {
+    Ok(WorldBounds {
         min,
         max,
         boundary: raw.world.boundary,
-    };
+    })
+}
 
+/// `sources`: positions, amplitudes, shapes, motions and active windows.
+fn check_sources(ck: &Checker<'_>, raw: &RawScenario) -> Result<Vec<Source>, ScenarioError> {
     let mut sources = Vec::with_capacity(raw.sources.len());
     for (i, src) in raw.sources.iter().enumerate() {
         let at = format!("sources[{i}]");
         let position = ck.point(&format!("{at}.position"), src.position)?;
         let amplitude = ck.finite(&format!("{at}.amplitude"), src.amplitude)?;
-        check_shape(&ck, &format!("{at}.field"), src.field)?;
+        check_shape(ck, &format!("{at}.field"), src.field)?;
         let mut source = Source::light(position, amplitude, src.field);
         source.modality = src.modality;
         if let Some(m) = &src.motion {
-            source.motion = motion(&ck, &format!("{at}.motion"), m)?;
+            source.motion = motion(ck, &format!("{at}.motion"), m)?;
         }
         if let Some(w) = src.active {
             let until = w.until.unwrap_or(u64::MAX);
@@ -257,7 +301,11 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         }
         sources.push(source);
     }
+    Ok(sources)
+}
 
+/// The entry limits of `vehicles` and `kinds`, and every custom kind, each named once.
+fn check_kinds(ck: &Checker<'_>, raw: &RawScenario) -> Result<Vec<VehicleParams>, ScenarioError> {
     if raw.vehicles.is_empty() {
         return Err(ck.err("vehicles", "the scenario has no vehicles"));
     }
@@ -275,7 +323,7 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
     }
     let mut custom: Vec<VehicleParams> = Vec::with_capacity(raw.kinds.len());
     for (i, k) in raw.kinds.iter().enumerate() {
-        let params = custom_kind(&ck, &format!("kinds[{i}]"), k)?;
+        let params = custom_kind(ck, &format!("kinds[{i}]"), k)?;
         if custom.iter().any(|c| c.name == params.name) {
             return Err(ck.err(
                 format!("kinds[{i}].name"),
@@ -284,128 +332,38 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         }
         custom.push(params);
     }
+    Ok(custom)
+}
+
+/// What [`place_vehicles`] makes of `vehicles`: the kind table, one entry per vehicle or
+/// group, and the agent count.
+struct Population {
+    kinds: Vec<VehicleParams>,
+    entries: Vec<Entry>,
+    n_agents: u64,
+}
+
+/// `vehicles`: each entry's kind (a preset or a custom kind, with its gain and carried
+/// source), its pose or group placement, and the vehicle and memory limits.
+fn place_vehicles(
+    ck: &Checker<'_>,
+    raw: &RawScenario,
+    custom: &[VehicleParams],
+    bounds: &WorldBounds,
+    limits: Limits,
+) -> Result<Population, ScenarioError> {
+    let (min, max) = (bounds.min, bounds.max);
     let mut kinds: Vec<swarm_core::VehicleParams> = Vec::new();
     let mut entries = Vec::with_capacity(raw.vehicles.len());
     let mut n_agents: u64 = 0;
     for (i, v) in raw.vehicles.iter().enumerate() {
         let at = format!("vehicles[{i}]");
-        let resolved = match custom.iter().find(|c| c.name == v.kind) {
-            Some(c) => Some(KindPreset::Vehicle(c.clone())),
-            None => preset(&v.kind),
-        };
-        let body = match resolved {
-            Some(KindPreset::Vehicle(mut params)) => {
-                if let Some(e) = v.carries {
-                    let amplitude = ck.finite(&format!("{at}.carries.amplitude"), e.amplitude)?;
-                    check_shape(&ck, &format!("{at}.carries.field"), e.field)?;
-                    params.carries = Some(Emission {
-                        amplitude,
-                        shape: e.field,
-                        modality: e.modality,
-                    });
-                }
-                if let Some(gain) = v.gain {
-                    let gain = ck.finite(&format!("{at}.gain"), gain)?;
-                    for sensor in &mut params.sensors {
-                        sensor.gain = gain;
-                    }
-                }
-                // Entries with the same kind and gain share one entry of the kind table.
-                let idx = match kinds.iter().position(|k| *k == params) {
-                    Some(idx) => idx,
-                    None => {
-                        kinds.push(params);
-                        kinds.len() - 1
-                    }
-                };
-                AgentBody::Vehicle(KindIndex(idx as u16))
-            }
-            Some(KindPreset::Gradient(follower)) => {
-                if v.carries.is_some() {
-                    return Err(ck.err(
-                        format!("{at}.carries"),
-                        "a point agent (kind \"gradient\") cannot carry a source",
-                    ));
-                }
-                if v.gain.is_some() {
-                    return Err(ck.err(
-                        format!("{at}.gain"),
-                        "a point agent (kind \"gradient\") has no sensors, so no gain",
-                    ));
-                }
-                AgentBody::Gradient(follower)
-            }
-            None => {
-                return Err(ck.err(
-                    format!("{at}.kind"),
-                    format!(
-                        "unknown kind {}; known kinds: {}{}",
-                        crate::error::shown(&v.kind),
-                        KIND_NAMES.join(", "),
-                        custom
-                            .iter()
-                            .map(|c| format!(", {}", c.name))
-                            .collect::<String>()
-                    ),
-                ));
-            }
-        };
-        let placement = match (v.pose, v.count) {
-            (Some(pose), None) => {
-                if v.region.is_some() || v.heading.is_some() {
-                    return Err(ck.err(
-                        &at,
-                        "region and heading apply to groups (count), not to a single pose",
-                    ));
-                }
-                let x = ck.finite(&format!("{at}.pose.x"), pose.x)?;
-                let y = ck.finite(&format!("{at}.pose.y"), pose.y)?;
-                let theta = ck.finite(&format!("{at}.pose.theta"), pose.theta)?;
-                n_agents += 1;
-                Placement::Single(Pose {
-                    position: DVec2::new(x, y),
-                    heading: theta,
-                })
-            }
-            (None, Some(count)) => {
-                if count == 0 {
-                    return Err(ck.err(format!("{at}.count"), "a group needs at least one vehicle"));
-                }
-                let (rmin, rmax) = match v.region {
-                    Some(r) => {
-                        let rmin = ck.point(&format!("{at}.region.min"), r.min)?;
-                        let rmax = ck.point(&format!("{at}.region.max"), r.max)?;
-                        if !(rmin.x <= rmax.x && rmin.y <= rmax.y) {
-                            return Err(
-                                ck.err(format!("{at}.region"), "max must not be less than min")
-                            );
-                        }
-                        (rmin, rmax)
-                    }
-                    None => (min, max),
-                };
-                let heading = match v.heading {
-                    Some(h) => Some(ck.finite(&format!("{at}.heading"), h)?),
-                    None => None,
-                };
-                n_agents = n_agents.saturating_add(count);
-                Placement::Group {
-                    count,
-                    min: rmin,
-                    max: rmax,
-                    heading,
-                }
-            }
-            (Some(_), Some(_)) => {
-                return Err(ck.err(
-                    &at,
-                    "give either pose (one vehicle) or count (a group), not both",
-                ));
-            }
-            (None, None) => {
-                return Err(ck.err(&at, "give pose (one vehicle) or count (a group)"));
-            }
-        };
+        let body = vehicle_body(ck, &at, v, custom, &mut kinds)?;
+        let placement = placement(ck, &at, v, min, max)?;
+        n_agents = n_agents.saturating_add(match placement {
+            Placement::Single(_) => 1,
+            Placement::Group { count, .. } => count,
+        });
         // Single vehicles count against the limit as group members do.
         if n_agents > limits.max_vehicles {
             let field = match placement {
@@ -436,6 +394,150 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             ));
         }
     }
+    Ok(Population {
+        kinds,
+        entries,
+        n_agents,
+    })
+}
+
+/// The kind of vehicle entry `v` (at `at`): a custom kind or a preset, with the entry's gain
+/// and carried source, as an index into `kinds` (entries alike share one), or a point agent.
+fn vehicle_body(
+    ck: &Checker<'_>,
+    at: &str,
+    v: &RawVehicles,
+    custom: &[VehicleParams],
+    kinds: &mut Vec<VehicleParams>,
+) -> Result<AgentBody, ScenarioError> {
+    let resolved = match custom.iter().find(|c| c.name == v.kind) {
+        Some(c) => Some(KindPreset::Vehicle(c.clone())),
+        None => preset(&v.kind),
+    };
+    Ok(match resolved {
+        Some(KindPreset::Vehicle(mut params)) => {
+            if let Some(e) = v.carries {
+                let amplitude = ck.finite(&format!("{at}.carries.amplitude"), e.amplitude)?;
+                check_shape(ck, &format!("{at}.carries.field"), e.field)?;
+                params.carries = Some(Emission {
+                    amplitude,
+                    shape: e.field,
+                    modality: e.modality,
+                });
+            }
+            if let Some(gain) = v.gain {
+                let gain = ck.finite(&format!("{at}.gain"), gain)?;
+                for sensor in &mut params.sensors {
+                    sensor.gain = gain;
+                }
+            }
+            // Entries with the same kind and gain share one entry of the kind table.
+            let idx = match kinds.iter().position(|k| *k == params) {
+                Some(idx) => idx,
+                None => {
+                    kinds.push(params);
+                    kinds.len() - 1
+                }
+            };
+            AgentBody::Vehicle(KindIndex(idx as u16))
+        }
+        Some(KindPreset::Gradient(follower)) => {
+            if v.carries.is_some() {
+                return Err(ck.err(
+                    format!("{at}.carries"),
+                    "a point agent (kind \"gradient\") cannot carry a source",
+                ));
+            }
+            if v.gain.is_some() {
+                return Err(ck.err(
+                    format!("{at}.gain"),
+                    "a point agent (kind \"gradient\") has no sensors, so no gain",
+                ));
+            }
+            AgentBody::Gradient(follower)
+        }
+        None => {
+            return Err(ck.err(
+                format!("{at}.kind"),
+                format!(
+                    "unknown kind {}; known kinds: {}{}",
+                    crate::error::shown(&v.kind),
+                    KIND_NAMES.join(", "),
+                    custom
+                        .iter()
+                        .map(|c| format!(", {}", c.name))
+                        .collect::<String>()
+                ),
+            ));
+        }
+    })
+}
+
+/// Where vehicle entry `v` (at `at`) is placed: one pose, or a group over a region (the
+/// world `min`–`max` by default).
+fn placement(
+    ck: &Checker<'_>,
+    at: &str,
+    v: &RawVehicles,
+    min: DVec2,
+    max: DVec2,
+) -> Result<Placement, ScenarioError> {
+    Ok(match (v.pose, v.count) {
+        (Some(pose), None) => {
+            if v.region.is_some() || v.heading.is_some() {
+                return Err(ck.err(
+                    at,
+                    "region and heading apply to groups (count), not to a single pose",
+                ));
+            }
+            let x = ck.finite(&format!("{at}.pose.x"), pose.x)?;
+            let y = ck.finite(&format!("{at}.pose.y"), pose.y)?;
+            let theta = ck.finite(&format!("{at}.pose.theta"), pose.theta)?;
+            Placement::Single(Pose {
+                position: DVec2::new(x, y),
+                heading: theta,
+            })
+        }
+        (None, Some(count)) => {
+            if count == 0 {
+                return Err(ck.err(format!("{at}.count"), "a group needs at least one vehicle"));
+            }
+            let (rmin, rmax) = match v.region {
+                Some(r) => {
+                    let rmin = ck.point(&format!("{at}.region.min"), r.min)?;
+                    let rmax = ck.point(&format!("{at}.region.max"), r.max)?;
+                    if !(rmin.x <= rmax.x && rmin.y <= rmax.y) {
+                        return Err(ck.err(format!("{at}.region"), "max must not be less than min"));
+                    }
+                    (rmin, rmax)
+                }
+                None => (min, max),
+            };
+            let heading = match v.heading {
+                Some(h) => Some(ck.finite(&format!("{at}.heading"), h)?),
+                None => None,
+            };
+            Placement::Group {
+                count,
+                min: rmin,
+                max: rmax,
+                heading,
+            }
+        }
+        (Some(_), Some(_)) => {
+            return Err(ck.err(
+                at,
+                "give either pose (one vehicle) or count (a group), not both",
+            ));
+        }
+        (None, None) => {
+            return Err(ck.err(at, "give pose (one vehicle) or count (a group)"));
+        }
+    })
+}
+
+/// `render`: frame sizes and the frame interval.
+fn check_render(ck: &Checker<'_>, raw: &RawScenario) -> Result<(), ScenarioError> {
     if let Some(render) = raw.render {
         for (name, value) in [("width", render.width), ("height", render.height)] {
             if let Some(v) = value
@@ -451,6 +553,15 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             return Err(ck.err("render.frame_every", "must be at least 1"));
         }
     }
+    Ok(())
+}
+
+/// `mutual`: the method and a grid cell of at most 4096 cells a side.
+fn check_mutual(
+    ck: &Checker<'_>,
+    raw: &RawScenario,
+    bounds: &WorldBounds,
+) -> Result<MutualSettings, ScenarioError> {
     let mutual = match raw.mutual {
         Some(m) => MutualSettings {
             method: m.method,
@@ -470,8 +581,12 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             ));
         }
     }
-    check_mutual_grids(&ck, &bounds, &kinds, &entries, mutual)?;
-    let noise = match raw.noise {
+    Ok(mutual)
+}
+
+/// `noise`: non-negative, finite standard deviations.
+fn check_noise(ck: &Checker<'_>, raw: &RawScenario) -> Result<NoiseSettings, ScenarioError> {
+    Ok(match raw.noise {
         Some(n) => {
             let sd = |name: &str, v: f64| -> Result<f64, ScenarioError> {
                 ck.finite(name, v)?;
@@ -490,31 +605,6 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
             seed: raw.seed,
             ..NoiseSettings::default()
         },
-    };
-    let precision = raw.precision.unwrap_or_default();
-    let mut config = SimConfig {
-        bounds,
-        sources: Sources(sources),
-        kinds: VehicleKinds(kinds),
-        mutual,
-        noise,
-        precision: Precision::F64,
-    };
-    if precision == Precision::F32 {
-        let corner = [min.x, min.y, max.x, max.y];
-        if corner.iter().any(|c| c.abs() > 1e30) {
-            return Err(ck.err(
-                "precision",
-                "F32 needs world corners within 1e30 of the origin",
-            ));
-        }
-        config.precision = precision;
-    }
-    Ok(Scenario {
-        raw,
-        config,
-        n_agents,
-        entries,
     })
 }
 
