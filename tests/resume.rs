@@ -271,3 +271,48 @@ fn a_full_disk_stops_the_run_and_leaves_a_usable_checkpoint() {
 fn checkpoint_step(dir: &Path) -> u64 {
     manifest(dir)["step"].as_u64().unwrap()
 }
+
+/// An NPY run resumes to the same bytes as one never interrupted, as a CSV run does.
+#[test]
+fn an_npy_run_resumes_to_the_same_bytes() {
+    let dir = TempDir::new("resume-npy");
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "run",
+            scenario("swarm_1k.ron").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            "3000",
+            "--record-every",
+            "10",
+            "--checkpoint-every",
+            "20",
+            "--trajectory-format",
+            "npy",
+            "--no-frames",
+            "-q",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect()
+    };
+    let cut = dir.join("cut");
+    let mut child = spawn(args(&cut));
+    wait_until("a checkpoint", || cut.join("checkpoint.bin").exists());
+    kill(&child, "-TERM");
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    assert!(
+        checkpoint_step(&cut) < 3000,
+        "the run finished before the signal"
+    );
+    swarm_ok(["resume", cut.to_str().unwrap(), "-q"]);
+    let whole = dir.join("whole");
+    swarm_ok(args(&whole));
+    assert!(
+        fs::read(cut.join("trajectory.npy")).unwrap()
+            == fs::read(whole.join("trajectory.npy")).unwrap(),
+        "the resumed NPY trajectory differs"
+    );
+    swarm_ok(["plot", cut.to_str().unwrap(), "-q"]);
+}
