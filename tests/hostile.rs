@@ -276,6 +276,11 @@ fn file_outputs_are_replaced_only_with_force_and_never_inputs() {
         &swarm(["sweep", "collect", s(&sd), "-o", s(&mine), "-q"]),
         "--force",
     );
+    // collect's --threads takes 1 to 1024.
+    refused(
+        &swarm(["sweep", "collect", s(&sd), "--threads", "0", "-q"]),
+        "--threads",
+    );
     assert_eq!(fs::read_to_string(&mine).unwrap(), "mine");
 }
 

@@ -276,29 +276,9 @@ fn checkpoint_step(dir: &Path) -> u64 {
 #[test]
 fn an_npy_run_resumes_to_the_same_bytes() {
     let dir = TempDir::new("resume-npy");
-    let args = |out: &Path| -> Vec<String> {
-        [
-            "run",
-            scenario("swarm_1k.ron").to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-            "--steps",
-            "3000",
-            "--record-every",
-            "10",
-            "--checkpoint-every",
-            "20",
-            "--trajectory-format",
-            "npy",
-            "--no-frames",
-            "-q",
-        ]
-        .iter()
-        .map(|s| s.to_string())
-        .collect()
-    };
+    let npy = ["--trajectory-format", "npy", "--checkpoint-every", "20"];
     let cut = dir.join("cut");
-    let mut child = spawn(args(&cut));
+    let mut child = spawn(run_args(&cut, &npy));
     wait_until("a checkpoint", || cut.join("checkpoint.bin").exists());
     kill(&child, "-TERM");
     assert_eq!(child.wait().unwrap().code(), Some(143));
@@ -308,7 +288,7 @@ fn an_npy_run_resumes_to_the_same_bytes() {
     );
     swarm_ok(["resume", cut.to_str().unwrap(), "-q"]);
     let whole = dir.join("whole");
-    swarm_ok(args(&whole));
+    swarm_ok(run_args(&whole, &npy));
     assert!(
         fs::read(cut.join("trajectory.npy")).unwrap()
             == fs::read(whole.join("trajectory.npy")).unwrap(),

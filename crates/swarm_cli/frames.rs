@@ -93,10 +93,9 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
     }))
 }
 
+/// Checks that the directory of an animation exists (or is the output directory, which the
+/// run creates); whether the file itself may be written is `guard::check_file_output`'s.
 fn check_file_target(flag: &str, path: &Path, out_dir: &Path) -> Result<()> {
-    if path.is_dir() {
-        bail!("{flag} {} is a directory; give a file name", path.display());
-    }
     let parent = path
         .parent()
         .filter(|p| !p.as_os_str().is_empty())
@@ -481,11 +480,8 @@ fn assemble(plan: &FramePlan, listed: &[FrameEntry], stop: &StopSignal) -> Resul
         check_ffmpeg()?;
         let tmp = tmp_beside(path, ".mp4");
         // ffmpeg opens the name itself, so nothing may be there for it to write through.
-        if let Err(e) = fs::remove_file(&tmp)
-            && e.kind() != std::io::ErrorKind::NotFound
-        {
-            return Err(e).with_context(|| format!("cannot remove {}", tmp.display()));
-        }
+        crate::guard::remove_stale(&tmp)
+            .with_context(|| format!("cannot remove {}", tmp.display()))?;
         let mut child = Command::new("ffmpeg")
             .args([
                 "-y",

@@ -253,13 +253,19 @@ impl DirLock {
     }
 }
 
+/// Removes whatever is at the temporary name `tmp` (a stale file, or a link planted there),
+/// so that nothing is written through it; nothing there is fine.
+pub fn remove_stale(tmp: &Path) -> std::io::Result<()> {
+    match fs::remove_file(tmp) {
+        Err(e) if e.kind() != std::io::ErrorKind::NotFound => Err(e),
+        _ => Ok(()),
+    }
+}
+
 /// Creates the temporary file `tmp` afresh: whatever is at that name (a stale file, or a link
 /// planted there) is removed first, never written through.
 pub fn fresh_file(tmp: &Path) -> std::io::Result<fs::File> {
-    match fs::remove_file(tmp) {
-        Err(e) if e.kind() != std::io::ErrorKind::NotFound => return Err(e),
-        _ => {}
-    }
+    remove_stale(tmp)?;
     fs::OpenOptions::new()
         .write(true)
         .create_new(true)

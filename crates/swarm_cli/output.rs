@@ -253,11 +253,9 @@ pub fn npy_header(shape: [u64; 3]) -> Vec<u8> {
 /// The trajectory, written as the run goes.
 pub struct TrajectoryWriter {
     path: PathBuf,
-    out: BufWriter<fs::File>,
+    out: BufWriter<Hashed>,
     line: String,
     bytes: u64,
-    /// The xxh3 of every byte written, so that a checkpoint can name the prefix it belongs to.
-    hash: xxhash_rust::xxh3::Xxh3,
     format: TrajectoryFormat,
     /// The vehicles recorded, in id order; all when `None`.
     ids: Option<Vec<usize>>,
@@ -279,10 +277,15 @@ impl TrajectoryWriter {
         let file = crate::guard::create_output(path)?;
         let mut writer = TrajectoryWriter {
             path: path.to_path_buf(),
-            out: BufWriter::with_capacity(1 << 20, file),
+            out: BufWriter::with_capacity(
+                1 << 20,
+                Hashed {
+                    file,
+                    hash: xxhash_rust::xxh3::Xxh3::new(),
+                },
+            ),
             line: String::with_capacity(128),
             bytes: 0,
-            hash: xxhash_rust::xxh3::Xxh3::new(),
             format,
             ids,
         };
@@ -345,10 +348,9 @@ impl TrajectoryWriter {
             .with_context(|| format!("cannot seek in {}", path.display()))?;
         Ok(TrajectoryWriter {
             path: path.to_path_buf(),
-            out: BufWriter::with_capacity(1 << 20, file),
+            out: BufWriter::with_capacity(1 << 20, Hashed { file, hash }),
             line: String::with_capacity(128),
             bytes: len,
-            hash,
             format,
             ids,
         })
@@ -359,7 +361,6 @@ impl TrajectoryWriter {
             .write_all(bytes)
             .with_context(|| format!("cannot write {}", self.path.display()))?;
         self.bytes += bytes.len() as u64;
-        self.hash.update(bytes);
         Ok(())
     }
 
@@ -419,11 +420,32 @@ impl TrajectoryWriter {
         self.out
             .flush()
             .with_context(|| format!("cannot write {}", self.path.display()))?;
-        self.out
-            .get_ref()
+        let hashed = self.out.get_ref();
+        hashed
+            .file
             .sync_all()
             .with_context(|| format!("cannot sync {}", self.path.display()))?;
-        Ok((self.bytes, self.hash.digest()))
+        Ok((self.bytes, hashed.hash.digest()))
+    }
+}
+
+/// The trajectory file under its write buffer, hashing (xxh3) every byte that reaches it, so
+/// that a checkpoint can name the prefix it belongs to: hashed a buffer at a time, not a row
+/// at a time.
+struct Hashed {
+    file: fs::File,
+    hash: xxhash_rust::xxh3::Xxh3,
+}
+
+impl Write for Hashed {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        let n = self.file.write(buf)?;
+        self.hash.update(&buf[..n]);
+        Ok(n)
+    }
+
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.file.flush()
     }
 }
 

@@ -107,7 +107,11 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         );
         scenario_copy(&header, &scenario, args.max_vehicles)?
     };
-    let extra = earlier_outputs(&out_dir);
+    let extra = if args.force {
+        earlier_outputs(&out_dir)
+    } else {
+        Vec::new()
+    };
     if args.force {
         crate::guard::check_own(&out_dir, DirKind::Run, &extra, "output directory")?;
         if let Some(plan) = &frame_plan
