@@ -25,7 +25,7 @@ fn frames_per_second(
         .arg("--out")
         .arg(&out)
         .arg("--frames")
-        .arg(out.join("frames"));
+        .arg(out.join(swarm_study::RunDir::FRAMES));
     cmd.args([
         "--force",
         "-q",
@@ -44,7 +44,7 @@ fn frames_per_second(
     if !status.success() {
         bail!("swarm run {} failed ({status})", scenario.display());
     }
-    let manifest = crate::output::Manifest::read(&out).context("the bench run's run.json")?;
+    let manifest = swarm_study::Manifest::read(&out).context("the bench run's run.json")?;
     let frames = manifest.frames.map_or(0, |f| f.count) as f64;
     let wall = manifest.timings.wall_seconds;
     if frames == 0.0 || wall <= 0.0 {

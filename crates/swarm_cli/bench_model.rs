@@ -10,7 +10,7 @@ use swarm_core::{Boundary, Precision, SimdPath, Simulation};
 
 use crate::cli::Verbosity;
 use crate::cli::{BenchArgs, parse_simd};
-use crate::output::write_atomic;
+use swarm_study::write_atomic;
 
 /// The CSV header of `--csv`.
 pub const CSV_HEADER: &str =
@@ -296,5 +296,5 @@ fn plot(rows: &[Row], path: &Path) -> Result<()> {
     }
     let canvas = swarm_render::plot_throughput(&series, 900, 600)?;
     let png = swarm_render::encode_png(&canvas).context("cannot encode the plot")?;
-    write_atomic(path, &png)
+    Ok(write_atomic(path, &png)?)
 }

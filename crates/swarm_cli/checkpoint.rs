@@ -10,11 +10,9 @@ use anyhow::{Context, Result, bail};
 use serde::{Deserialize, Serialize};
 use swarm_core::SimState;
 
-use crate::frames::{FramePlan, FramesCheckpoint};
-use crate::output::write_atomic;
+use swarm_study::{RunDir, write_atomic};
 
-/// The checkpoint file's name inside the output directory.
-pub const CHECKPOINT_FILE: &str = "checkpoint.bin";
+use crate::frames::{FramePlan, FramesCheckpoint};
 
 const MAGIC: &[u8; 8] = b"SWARMCKP";
 
@@ -48,7 +46,7 @@ pub struct RunPlan {
     /// Frames, if any.
     pub frames: Option<FramePlan>,
     /// How the trajectory is written.
-    pub trajectory_format: crate::output::TrajectoryFormat,
+    pub trajectory_format: swarm_study::TrajectoryFormat,
     /// The vehicles the trajectory records; all when `None`.
     pub record_ids: Option<Vec<usize>>,
 }
@@ -91,13 +89,13 @@ impl Checkpoint {
         bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
         bytes.extend_from_slice(&payload);
         bytes.extend_from_slice(&sha256(&payload));
-        write_atomic(&dir.join(CHECKPOINT_FILE), &bytes)
+        Ok(write_atomic(&dir.join(RunDir::CHECKPOINT), &bytes)?)
     }
 
     /// Reads and verifies `dir/checkpoint.bin`.
     pub fn read(dir: &Path) -> Result<Self> {
-        let path = dir.join(CHECKPOINT_FILE);
-        let bytes = crate::guard::read_regular(&path, MAX_CHECKPOINT_BYTES)?;
+        let path = dir.join(RunDir::CHECKPOINT);
+        let bytes = swarm_study::disk::read_regular(&path, MAX_CHECKPOINT_BYTES)?;
         let damaged = |why: &str| {
             anyhow::anyhow!(
                 "{} is damaged: {why}; it cannot be resumed from",
@@ -152,7 +150,7 @@ mod tests {
                 overrides: vec!["steps=10".into()],
                 max_vehicles: 100,
                 frames: None,
-                trajectory_format: crate::output::TrajectoryFormat::Csv,
+                trajectory_format: swarm_study::TrajectoryFormat::Csv,
                 record_ids: None,
             },
             state: SimState::numbered(5, [(AgentBody::Vehicle(KindIndex(0)), pose)]),
@@ -172,7 +170,7 @@ mod tests {
         let back = Checkpoint::read(&dir).unwrap();
         assert_eq!(back.state, ck.state);
         assert_eq!(back.trajectory_len, 1234);
-        let path = dir.join(CHECKPOINT_FILE);
+        let path = dir.join(RunDir::CHECKPOINT);
         let good = std::fs::read(&path).unwrap();
         // Every single-byte change, every truncation and an extension are refused.
         for k in 0..good.len() {

@@ -133,8 +133,8 @@ pub struct RunArgs {
     #[arg(long)]
     pub force: bool,
     /// Trajectory format: csv (trajectory.csv) or npy (trajectory.npy, for numpy.load).
-    #[arg(long, value_enum, default_value_t = crate::output::TrajectoryFormat::Csv)]
-    pub trajectory_format: crate::output::TrajectoryFormat,
+    #[arg(long, value_enum, default_value_t = swarm_study::TrajectoryFormat::Csv)]
+    pub trajectory_format: swarm_study::TrajectoryFormat,
     /// Record only these vehicles, e.g. 0,5,10-20.
     #[arg(long, value_parser = crate::output::parse_ids)]
     pub record_ids: Option<crate::output::IdList>,

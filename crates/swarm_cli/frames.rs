@@ -18,8 +18,8 @@ use swarm_render::{Canvas, FrameJob, RenderSettings, Renderer, Style, encode_png
 use swarm_scenario::{RenderStyle, Scenario};
 
 use crate::cli::RunArgs;
-use crate::output::write_atomic;
 use crate::signals::StopSignal;
+use swarm_study::{RunDir, write_atomic};
 
 /// Frames per second written into animations.
 const ANIMATION_FPS: u32 = 20;
@@ -72,7 +72,7 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
     let dir = args
         .frames
         .clone()
-        .unwrap_or_else(|| out_dir.join("frames"));
+        .unwrap_or_else(|| out_dir.join(RunDir::FRAMES));
     let absolute = |p: &Path| {
         std::path::absolute(p).with_context(|| format!("cannot resolve {}", p.display()))
     };
@@ -159,11 +159,6 @@ pub struct FramesCheckpoint {
     pub trails: Vec<u8>,
 }
 
-/// The name of frame `index`.
-pub fn frame_name(index: usize) -> String {
-    format!("frame_{index:06}.png")
-}
-
 /// Writes `bytes` under a temporary name and renames it into place. Unlike `write_atomic`
 /// it does not sync: frames are many and an interrupted process (not a power cut) is what
 /// must never leave a truncated PNG.
@@ -173,7 +168,7 @@ fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
         .map(|n| n.to_string_lossy().into_owned())
         .unwrap_or_default();
     let tmp = path.with_file_name(format!(".{name}.tmp"));
-    let res = crate::guard::fresh_file(&tmp)
+    let res = swarm_study::disk::fresh_file(&tmp)
         .and_then(|mut f| f.write_all(bytes))
         .and_then(|()| fs::rename(&tmp, path));
     if let Err(e) = res {
@@ -286,7 +281,7 @@ impl FrameWriter {
         }
         let job = self.renderer.frame(step, poses);
         let index = self.submitted;
-        let path = self.dir.join(frame_name(index));
+        let path = self.dir.join(RunDir::frame_name(index));
         let tx = self.tx.clone();
         self.pool.spawn(move || {
             let _ = tx.send(draw(job, index, &path));
@@ -327,7 +322,7 @@ impl FrameWriter {
     fn flush_in_order(&mut self) -> Result<()> {
         while let Some(done) = self.pending.remove(&self.listed.len()) {
             self.listed.push(FrameEntry {
-                file: frame_name(done.index),
+                file: RunDir::frame_name(done.index),
                 step: done.step,
             });
         }
@@ -360,7 +355,7 @@ impl FrameWriter {
         };
         let mut text = serde_json::to_string_pretty(&index).context("cannot encode frames.json")?;
         text.push('\n');
-        write_atomic(&self.dir.join("frames.json"), text.as_bytes())?;
+        write_atomic(&self.dir.join(RunDir::FRAMES_INDEX), text.as_bytes())?;
         self.last_index_write = Instant::now();
         Ok(())
     }
@@ -442,7 +437,7 @@ fn assemble(plan: &FramePlan, listed: &[FrameEntry], stop: &StopSignal) -> Resul
         };
         let tmp = tmp_beside(path, "");
         let res = (|| -> Result<()> {
-            let file = crate::guard::fresh_file(&tmp)
+            let file = swarm_study::disk::fresh_file(&tmp)
                 .with_context(|| format!("cannot create {}", tmp.display()))?;
             let mut encoder = gif::Encoder::new(BufWriter::new(file), w16, h16, &[])?;
             encoder.set_repeat(gif::Repeat::Infinite)?;
@@ -480,7 +475,7 @@ fn assemble(plan: &FramePlan, listed: &[FrameEntry], stop: &StopSignal) -> Resul
         check_ffmpeg()?;
         let tmp = tmp_beside(path, ".mp4");
         // ffmpeg opens the name itself, so nothing may be there for it to write through.
-        crate::guard::remove_stale(&tmp)
+        swarm_study::disk::remove_stale(&tmp)
             .with_context(|| format!("cannot remove {}", tmp.display()))?;
         let mut child = Command::new("ffmpeg")
             .args([

@@ -8,12 +8,13 @@ use glam::DVec2;
 use swarm_core::AgentBody;
 use swarm_render::{PlotInput, encode_png, plot_run};
 
+use swarm_study::{RunDir, read_trajectory, write_atomic};
+
 use crate::cli::Verbosity;
 use crate::load::load_scenario;
-use crate::output::{read_trajectory, trajectory_file, write_atomic};
 
 /// Reads a run's trajectory, CSV or NPY, into per-agent paths.
-fn read_paths(run_dir: &Path, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
+fn read_paths(run_dir: &RunDir, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
     let mut paths = vec![Vec::new(); n_agents];
     read_trajectory(run_dir, n_agents, |step, id, p| paths[id].push((step, p)))?;
     Ok(paths)
@@ -27,11 +28,12 @@ pub fn plot(
     force: bool,
     verbosity: Verbosity,
 ) -> Result<ExitCode> {
-    let scenario_path = run_dir.join("scenario.ron");
+    let run = RunDir::new(run_dir);
+    let scenario_path = run.scenario_path();
     if !run_dir.is_dir() {
         bail!("{} is not a directory", run_dir.display());
     }
-    if !scenario_path.is_file() || trajectory_file(run_dir).is_none() {
+    if !scenario_path.is_file() || run.trajectory_file().is_none() {
         bail!(
             "{} is not a run directory: it needs scenario.ron and trajectory.csv or trajectory.npy, as `swarm run` writes them",
             run_dir.display()
@@ -52,7 +54,7 @@ pub fn plot(
         .map(|k| k.name.clone())
         .collect();
     kind_names.push("gradient".to_string());
-    let paths = read_paths(run_dir, state.agents.len())?;
+    let paths = read_paths(&run, state.agents.len())?;
     let paths: Vec<(usize, Vec<(u64, DVec2)>)> = state
         .agents
         .iter()
@@ -66,7 +68,8 @@ pub fn plot(
         })
         .collect();
     // The scenario's name as run.json recorded it, or the directory's.
-    let name = crate::output::Manifest::read(run_dir)
+    let name = run
+        .manifest()
         .ok()
         .map(|m| m.scenario_file)
         .and_then(|f| {
@@ -95,7 +98,7 @@ pub fn plot(
     };
     let canvas = plot_run(&input, size.0, size.1)?;
     let png = encode_png(&canvas).context("cannot encode the plot")?;
-    let out = output.map_or_else(|| run_dir.join("plot.png"), Path::to_path_buf);
+    let out = output.map_or_else(|| run_dir.join(RunDir::PLOT), Path::to_path_buf);
     write_atomic(&out, &png)?;
     if verbosity != Verbosity::Quiet {
         eprintln!("wrote {}", out.display());

@@ -8,17 +8,16 @@ use std::time::Instant;
 use anyhow::{Context, Result, bail};
 use swarm_core::Simulation;
 use swarm_scenario::{Limits, Scenario};
-
-use crate::checkpoint::{CHECKPOINT_FILE, Checkpoint, RunPlan};
-use crate::cli::{RunArgs, Verbosity};
-use crate::frames::{FrameWriter, make_animations};
-use crate::guard::DirKind;
-use crate::load::{load_scenario, parse_overrides};
-use crate::output::IdList;
-use crate::output::{
-    FramesInfo, Manifest, RunStatus, Settings, Timings, TrajectoryWriter, check_dir, prepare_dir,
+use swarm_study::{
+    DirKind, FramesInfo, Manifest, RunDir, RunStatus, Settings, Timings, TrajectoryWriter,
     sha256_hex, unix_now, write_atomic,
 };
+
+use crate::checkpoint::{Checkpoint, RunPlan};
+use crate::cli::{RunArgs, Verbosity};
+use crate::frames::{FrameWriter, make_animations};
+use crate::load::{load_scenario, parse_overrides};
+use crate::output::{IdList, check_dir, prepare_dir};
 use crate::signals::StopSignal;
 
 /// `swarm validate`.
@@ -113,24 +112,24 @@ pub fn run(args: &RunArgs, verbosity: Verbosity) -> Result<ExitCode> {
         Vec::new()
     };
     if args.force {
-        crate::guard::check_own(&out_dir, DirKind::Run, &extra, "output directory")?;
+        swarm_study::owned::check_own(&out_dir, DirKind::Run, &extra, "output directory")?;
         if let Some(plan) = &frame_plan
             && !plan.dir.starts_with(&out_dir)
         {
-            crate::guard::check_own(&plan.dir, DirKind::Frames, &[], "frames directory")?;
+            swarm_study::owned::check_own(&plan.dir, DirKind::Frames, &[], "frames directory")?;
         }
     }
     prepare_dir(&out_dir, args.force, "output directory")?;
-    let _lock = crate::guard::DirLock::acquire(&out_dir, "output directory")?;
+    let _lock = swarm_study::disk::DirLock::acquire(&out_dir, "output directory")?;
     if args.force {
-        crate::guard::clear_own(&out_dir, DirKind::Run, &extra, "output directory")?;
+        swarm_study::owned::clear_own(&out_dir, DirKind::Run, &extra, "output directory")?;
         if let Some(plan) = &frame_plan
             && !plan.dir.starts_with(&out_dir)
         {
-            crate::guard::clear_own(&plan.dir, DirKind::Frames, &[], "frames directory")?;
+            swarm_study::owned::clear_own(&plan.dir, DirKind::Frames, &[], "frames directory")?;
         }
     }
-    write_atomic(&out_dir.join("scenario.ron"), &copy)?;
+    write_atomic(&out_dir.join(RunDir::SCENARIO), &copy)?;
 
     let plan = RunPlan {
         scenario_file: args.scenario.display().to_string(),
@@ -187,10 +186,10 @@ fn check_space(
         .record_ids
         .as_ref()
         .map_or(scenario.n_agents, IdList::len);
-    let rows = crate::output::n_records(steps, args.record_every).saturating_mul(vehicles);
+    let rows = swarm_study::n_records(steps, args.record_every).saturating_mul(vehicles);
     let row_bytes = match args.trajectory_format {
-        crate::output::TrajectoryFormat::Csv => CSV_ROW_BYTES,
-        crate::output::TrajectoryFormat::Npy => 40,
+        swarm_study::TrajectoryFormat::Csv => CSV_ROW_BYTES,
+        swarm_study::TrajectoryFormat::Npy => 40,
     };
     let trajectory = rows.saturating_mul(row_bytes);
     let mut needs: Vec<(PathBuf, u64, String)> = vec![(
@@ -199,7 +198,7 @@ fn check_space(
         format!("the trajectory {}", swarm_scenario::human_bytes(trajectory)),
     )];
     if let Some(fp) = frames {
-        let count = crate::output::n_records(steps, fp.every);
+        let count = swarm_study::n_records(steps, fp.every);
         let pixels = u64::from(fp.settings.width) * u64::from(fp.settings.height);
         let bytes = count.saturating_mul(pixels.saturating_mul(PNG_BYTES_PER_PIXEL));
         needs.push((
@@ -248,11 +247,11 @@ fn check_space(
 /// no output flag may name one of them.
 pub fn run_files(out_dir: &Path, scenario: &Path) -> Vec<PathBuf> {
     let mut files: Vec<PathBuf> = [
-        "run.json",
-        "scenario.ron",
-        "trajectory.csv",
-        "trajectory.npy",
-        CHECKPOINT_FILE,
+        RunDir::MANIFEST,
+        RunDir::SCENARIO,
+        RunDir::TRAJECTORY_CSV,
+        RunDir::TRAJECTORY_NPY,
+        RunDir::CHECKPOINT,
     ]
     .iter()
     .map(|f| out_dir.join(f))
@@ -263,7 +262,7 @@ pub fn run_files(out_dir: &Path, scenario: &Path) -> Vec<PathBuf> {
 
 /// What the run.json already in `dir` says its run wrote beside the fixed names: a frames
 /// directory of another name and animations inside `dir`.
-fn earlier_outputs(dir: &Path) -> Vec<crate::guard::Extra> {
+fn earlier_outputs(dir: &Path) -> Vec<swarm_study::owned::Extra> {
     let Some(frames) = Manifest::read(dir).ok().and_then(|m| m.frames) else {
         return Vec::new();
     };
@@ -314,7 +313,7 @@ pub fn resume(dir: &Path, threads: Option<u16>, verbosity: Verbosity) -> Result<
     if !dir.is_dir() {
         bail!("{} is not a directory", dir.display());
     }
-    let lock = crate::guard::DirLock::acquire(dir, "run directory")?;
+    let lock = swarm_study::disk::DirLock::acquire(dir, "run directory")?;
     resume_locked(dir, threads, verbosity, &lock)
 }
 
@@ -323,7 +322,7 @@ pub(crate) fn resume_locked(
     dir: &Path,
     threads: Option<u16>,
     verbosity: Verbosity,
-    _lock: &crate::guard::DirLock,
+    _lock: &swarm_study::disk::DirLock,
 ) -> Result<ExitCode> {
     let started = Instant::now();
     let manifest = Manifest::read(dir)?;
@@ -336,22 +335,23 @@ pub(crate) fn resume_locked(
         }
         return Ok(ExitCode::SUCCESS);
     }
-    if !dir.join(CHECKPOINT_FILE).exists() {
+    if !dir.join(RunDir::CHECKPOINT).exists() {
         bail!(
-            "{} has no {CHECKPOINT_FILE}: the run was not started with --checkpoint-every and was not interrupted cleanly, so it cannot be resumed",
-            dir.display()
+            "{} has no {}: the run was not started with --checkpoint-every and was not interrupted cleanly, so it cannot be resumed",
+            dir.display(),
+            RunDir::CHECKPOINT
         );
     }
     let checkpoint = Checkpoint::read(dir)?;
     if manifest.run_id != checkpoint.run_id {
         bail!(
             "{} belongs to run {}, but run.json describes run {:?}; a checkpoint resumes only the run that wrote it",
-            dir.join(CHECKPOINT_FILE).display(),
+            dir.join(RunDir::CHECKPOINT).display(),
             checkpoint.run_id,
             manifest.run_id
         );
     }
-    let scenario_path = dir.join("scenario.ron");
+    let scenario_path = dir.join(RunDir::SCENARIO);
     let bytes = std::fs::read(&scenario_path)
         .with_context(|| format!("cannot read {}", scenario_path.display()))?;
     let sha = sha256_hex(&bytes);
@@ -397,7 +397,7 @@ pub(crate) fn resume_locked(
     if checkpoint.state.agents.len() as u64 != scenario.n_agents {
         bail!(
             "{} holds {} agents but the scenario has {}",
-            dir.join(CHECKPOINT_FILE).display(),
+            dir.join(RunDir::CHECKPOINT).display(),
             checkpoint.state.agents.len(),
             scenario.n_agents
         );
@@ -536,7 +536,7 @@ impl<'a> Running<'a> {
                     &trajectory_path,
                     plan.trajectory_format,
                     plan.record_ids.clone(),
-                    crate::output::n_records(plan.steps, plan.record_every),
+                    swarm_study::n_records(plan.steps, plan.record_every),
                     scenario.n_agents,
                 )?;
                 sim.poses_into(&mut poses);
@@ -788,7 +788,7 @@ fn report(
         return Ok(ExitCode::from(StopSignal::exit_code(signal)));
     }
     // A complete run needs no checkpoint.
-    let _ = std::fs::remove_file(out_dir.join(CHECKPOINT_FILE));
+    let _ = std::fs::remove_file(out_dir.join(RunDir::CHECKPOINT));
     if !quiet {
         eprintln!(
             "{} agents, {done} steps in {:.3} s ({:.3} s of it simulating, {:.0} steps/s) -> {}",

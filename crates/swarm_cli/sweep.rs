@@ -8,176 +8,18 @@ use std::process::{Child, Command, ExitCode, Stdio};
 use std::time::{Duration, Instant};
 
 use anyhow::{Context, Result, bail};
-use serde::{Deserialize, Serialize};
-use swarm_scenario::{Limits, RawSlurm, SweepRun, SweepValue};
+use swarm_scenario::{Limits, RawSlurm, SweepValue};
+use swarm_study::DirKind;
+use swarm_study::disk::{DirLock, is_nonempty_dir};
+use swarm_study::{
+    IndexedRun, Metric, Metrics, RunDir, SweepDir, SweepIndex, ranges, sha256_hex, summary_csv,
+    write_atomic,
+};
 
-use crate::checkpoint::{CHECKPOINT_FILE, RunPlan};
+use crate::checkpoint::RunPlan;
 use crate::cli::{CollectOptions, Verbosity};
-use crate::guard::DirKind;
 use crate::load::available_memory;
-use crate::output::{is_nonempty_dir, read_trajectory, sha256_hex, write_atomic};
 use crate::run::execute;
-
-/// `DIR/sweep.json`: the expanded sweep, which every task reads.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct SweepIndex {
-    /// The version of swarm that expanded it.
-    pub swarm_version: String,
-    /// The sweep file's name.
-    pub sweep_file: String,
-    /// The sha256 of the base scenario, `DIR/base.ron`.
-    pub base_sha256: String,
-    /// The sweep's seed.
-    pub seed: u64,
-    /// Runs per combination.
-    pub replicates: u32,
-    /// The parameter paths.
-    pub parameters: Vec<String>,
-    /// Trajectory interval of every run.
-    pub record_every: u64,
-    /// Checkpoint interval of every run.
-    pub checkpoint_every: Option<u64>,
-    /// Every run, with its directory.
-    pub runs: Vec<IndexedRun>,
-}
-
-/// One run as `sweep.json` lists it.
-#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
-pub struct IndexedRun {
-    /// The run directory, relative to the sweep directory.
-    pub dir: String,
-    /// The run.
-    #[serde(flatten)]
-    pub run: SweepRun,
-}
-
-impl SweepIndex {
-    fn read(dir: &Path) -> Result<Self> {
-        let path = dir.join("sweep.json");
-        let bytes = crate::guard::read_regular(&path, MAX_INDEX_BYTES).with_context(|| {
-            format!(
-                "{} is not a sweep directory: cannot read sweep.json",
-                dir.display()
-            )
-        })?;
-        let index: SweepIndex = serde_json::from_slice(&bytes)
-            .with_context(|| format!("{} is damaged", path.display()))?;
-        index
-            .check()
-            .map_err(|why| anyhow::anyhow!("{} is damaged: {why}", path.display()))?;
-        Ok(index)
-    }
-
-    /// Writes `tasks.jsonl` (the index without its runs on the first line, then one run per
-    /// line) and `tasks.idx` (where each line starts, as little-endian u64), so that a task
-    /// reads its own line and not the whole sweep: `sweep.json` of a million runs is 300 MB.
-    fn write_task_index(&self, dir: &Path) -> Result<()> {
-        let head = SweepIndex {
-            runs: Vec::new(),
-            ..self.clone()
-        };
-        let mut lines = serde_json::to_string(&head).context("cannot encode tasks.jsonl")?;
-        lines.push('\n');
-        let mut offsets: Vec<u8> = Vec::with_capacity(8 * (self.runs.len() + 2));
-        offsets.extend_from_slice(&0u64.to_le_bytes());
-        for run in &self.runs {
-            offsets.extend_from_slice(&(lines.len() as u64).to_le_bytes());
-            lines.push_str(&serde_json::to_string(run).context("cannot encode tasks.jsonl")?);
-            lines.push('\n');
-        }
-        offsets.extend_from_slice(&(lines.len() as u64).to_le_bytes());
-        write_atomic(&dir.join("tasks.jsonl"), lines.as_bytes())?;
-        write_atomic(&dir.join("tasks.idx"), &offsets)
-    }
-
-    /// The index without its runs, and run `index`, read from the task index alone; `None`
-    /// when the directory has no task index (a sweep expanded by an older swarm).
-    fn read_task(dir: &Path, index: u64) -> Result<Option<(SweepIndex, IndexedRun)>> {
-        use std::io::{Read, Seek, SeekFrom};
-        let (idx_path, lines_path) = (dir.join("tasks.idx"), dir.join("tasks.jsonl"));
-        if !idx_path.exists() {
-            return Ok(None);
-        }
-        let damaged = |why: String| {
-            anyhow::anyhow!(
-                "the task index of {} (tasks.jsonl and tasks.idx) is damaged: {why}",
-                dir.display()
-            )
-        };
-        let mut idx = crate::guard::open_regular(&idx_path, MAX_INDEX_BYTES)?;
-        let n_runs = (idx.metadata()?.len() / 8).saturating_sub(2);
-        if index >= n_runs {
-            bail!("{} has runs 0..{n_runs}, not {index}", dir.display());
-        }
-        let mut offset = |k: u64| -> Result<u64> {
-            let mut word = [0u8; 8];
-            idx.seek(SeekFrom::Start(8 * k))?;
-            idx.read_exact(&mut word)?;
-            Ok(u64::from_le_bytes(word))
-        };
-        let (h0, h1) = (offset(0)?, offset(1)?);
-        let (r0, r1) = (offset(index + 1)?, offset(index + 2)?);
-        let mut lines = crate::guard::open_regular(&lines_path, MAX_INDEX_BYTES)?;
-        let len = lines.metadata()?.len();
-        let mut line = |a: u64, b: u64| -> Result<Vec<u8>> {
-            if !(a < b && b <= len && b - a <= 1 << 26) {
-                return Err(damaged(format!(
-                    "the line from byte {a} to {b} is not in tasks.jsonl"
-                )));
-            }
-            let mut bytes = vec![0u8; (b - a) as usize];
-            lines.seek(SeekFrom::Start(a))?;
-            lines.read_exact(&mut bytes)?;
-            Ok(bytes)
-        };
-        let head: SweepIndex = serde_json::from_slice(&line(h0, h1)?)
-            .map_err(|e| damaged(format!("its first line: {e}")))?;
-        let run: IndexedRun = serde_json::from_slice(&line(r0, r1)?)
-            .map_err(|e| damaged(format!("run {index}: {e}")))?;
-        head.check_run(index as usize, &run).map_err(damaged)?;
-        Ok(Some((head, run)))
-    }
-
-    /// What every reader relies on: run `k` is index `k`, lives in `runs/k`, and has one
-    /// value per parameter, so a changed file can never send a task outside the sweep.
-    fn check(&self) -> std::result::Result<(), String> {
-        for (k, r) in self.runs.iter().enumerate() {
-            self.check_run(k, r)?;
-        }
-        Ok(())
-    }
-
-    /// [`SweepIndex::check`] of one run, `k`.
-    fn check_run(&self, k: usize, r: &IndexedRun) -> std::result::Result<(), String> {
-        if r.run.index != k as u64 {
-            return Err(format!("runs[{k}] has index {}", r.run.index));
-        }
-        if r.dir != run_dir_name(r.run.index) {
-            return Err(format!(
-                "runs[{k}].dir is {:?}, not {:?}",
-                r.dir,
-                run_dir_name(r.run.index)
-            ));
-        }
-        if r.run.values.len() != self.parameters.len() {
-            return Err(format!(
-                "runs[{k}] has {} values for {} parameters",
-                r.run.values.len(),
-                self.parameters.len()
-            ));
-        }
-        Ok(())
-    }
-
-    /// Everything that decides the runs' outputs, to tell whether a directory holds the same
-    /// sweep.
-    fn same_study(&self, other: &SweepIndex) -> bool {
-        self.base_sha256 == other.base_sha256
-            && self.runs == other.runs
-            && self.record_every == other.record_every
-            && self.checkpoint_every == other.checkpoint_every
-    }
-}
 
 /// Arguments of `swarm sweep SWEEP --out DIR`.
 #[derive(Debug, Clone)]
@@ -198,29 +40,6 @@ pub struct SweepOptions {
     pub wait: bool,
     /// Slurm settings from flags, over the sweep file's.
     pub slurm_settings: RawSlurm,
-}
-
-/// The largest `sweep.json` read: a sweep of [`swarm_scenario::MAX_SWEEP_RUNS`] runs with
-/// long values, with room to spare.
-const MAX_INDEX_BYTES: u64 = 2 << 30;
-
-/// Where run `index` of a sweep lives, relative to the sweep directory.
-fn run_dir_name(index: u64) -> String {
-    format!("runs/{index}")
-}
-
-fn run_complete(run_dir: &Path) -> bool {
-    crate::output::Manifest::read(run_dir)
-        .is_ok_and(|m| m.status == crate::output::RunStatus::Complete)
-}
-
-fn missing_runs(dir: &Path, index: &SweepIndex) -> Vec<u64> {
-    index
-        .runs
-        .iter()
-        .filter(|r| !run_complete(&dir.join(&r.dir)))
-        .map(|r| r.run.index)
-        .collect()
 }
 
 /// `swarm sweep`.
@@ -249,7 +68,7 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
             .runs
             .iter()
             .map(|r| IndexedRun {
-                dir: run_dir_name(r.index),
+                dir: SweepDir::run_dir_name(r.index),
                 run: r.clone(),
             })
             .collect(),
@@ -272,10 +91,11 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
 
     // A directory holding this same sweep is continued; anything else needs --force, which
     // replaces swarm's own files and refuses a directory holding anything else.
-    let existing = dir
-        .join("sweep.json")
+    let sweep_dir = SweepDir::new(&dir);
+    let existing = sweep_dir
+        .file(SweepDir::INDEX)
         .exists()
-        .then(|| SweepIndex::read(&dir));
+        .then(|| sweep_dir.index());
     let replace = match existing {
         Some(Ok(old)) if old.same_study(&index) => {
             if verbosity == Verbosity::Verbose {
@@ -295,27 +115,24 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
         _ => opts.force,
     };
     if replace {
-        crate::guard::check_own(&dir, DirKind::Sweep, &[], "sweep directory")?;
+        swarm_study::owned::check_own(&dir, DirKind::Sweep, &[], "sweep directory")?;
     }
     fs::create_dir_all(&dir).with_context(|| format!("cannot create {}", dir.display()))?;
-    let _lock = crate::guard::DirLock::acquire(&dir, "sweep directory")?;
+    let _lock = DirLock::acquire(&dir, "sweep directory")?;
     if replace {
-        crate::guard::clear_own(&dir, DirKind::Sweep, &[], "sweep directory")?;
+        swarm_study::owned::clear_own(&dir, DirKind::Sweep, &[], "sweep directory")?;
     }
-    for sub in ["runs", "logs"] {
+    for sub in [SweepDir::RUNS, SweepDir::LOGS] {
         fs::create_dir_all(dir.join(sub))
             .with_context(|| format!("cannot create {}", dir.join(sub).display()))?;
     }
-    write_atomic(&dir.join("base.ron"), &sweep.base_text)?;
+    write_atomic(&sweep_dir.file(SweepDir::BASE), &sweep.base_text)?;
     let sweep_bytes =
         fs::read(&opts.sweep).with_context(|| format!("cannot read {}", opts.sweep.display()))?;
-    write_atomic(&dir.join("sweep.ron"), &sweep_bytes)?;
-    let mut text = serde_json::to_string_pretty(&index).context("cannot encode sweep.json")?;
-    text.push('\n');
-    write_atomic(&dir.join("sweep.json"), text.as_bytes())?;
-    index.write_task_index(&dir)?;
+    write_atomic(&sweep_dir.file(SweepDir::SWEEP), &sweep_bytes)?;
+    sweep_dir.write_index(&index)?;
 
-    let missing = missing_runs(&dir, &index);
+    let missing = sweep_dir.missing_runs(&index);
     let total = index.runs.len();
     if missing.is_empty() {
         if verbosity != Verbosity::Quiet {
@@ -351,13 +168,13 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
             )));
         }
     }
-    let still = missing_runs(&dir, &index);
+    let still = sweep_dir.missing_runs(&index);
     if !still.is_empty() {
         bail!(
             "{} of {total} runs did not complete ({}); their logs are in {}; run the same command again to finish them",
             still.len(),
             ranges(&still),
-            dir.join("logs").display()
+            sweep_dir.file(SweepDir::LOGS).display()
         );
     }
     if verbosity != Verbosity::Quiet {
@@ -368,27 +185,6 @@ pub fn sweep(opts: &SweepOptions, verbosity: Verbosity) -> Result<ExitCode> {
         );
     }
     Ok(ExitCode::SUCCESS)
-}
-
-/// `0-3,5,7-9`.
-fn ranges(indices: &[u64]) -> String {
-    let mut parts = Vec::new();
-    let mut k = 0;
-    while k < indices.len() {
-        let start = indices[k];
-        let mut end = start;
-        while k + 1 < indices.len() && indices[k + 1] == end + 1 {
-            k += 1;
-            end = indices[k];
-        }
-        parts.push(if start == end {
-            start.to_string()
-        } else {
-            format!("{start}-{end}")
-        });
-        k += 1;
-    }
-    parts.join(",")
 }
 
 fn task_command(dir: &Path, index: u64) -> Result<Command> {
@@ -427,7 +223,7 @@ fn run_local(
         }
         while running.len() < jobs && passed_on.is_none() {
             let Some(index) = queue.next() else { break };
-            let log = crate::guard::create_output(&dir.join("logs").join(format!("{index}.log")))
+            let log = swarm_study::disk::create_output(&SweepDir::new(dir).log(index))
                 .with_context(|| format!("cannot create the log of run {index}"))?;
             let child = task_command(dir, index)?
                 .stdout(Stdio::null())
@@ -541,14 +337,14 @@ fn submit(
 ) -> Result<String> {
     let exe = std::env::current_exe().context("cannot find the swarm executable")?;
     let script = job_script(&exe, dir, settings);
-    let script_path = dir.join("sweep.sbatch");
+    let script_path = dir.join(SweepDir::SBATCH);
     write_atomic(&script_path, script.as_bytes())?;
     let mut array = ranges(missing);
     if let Some(k) = settings.throttle {
         array.push_str(&format!("%{}", k.max(1)));
     }
     let mut log = std::ffi::OsString::from("--output=");
-    log.push(dir.join("logs").join("%a.log"));
+    log.push(dir.join(SweepDir::LOGS).join("%a.log"));
     let out = Command::new("sbatch")
         .arg("--parsable")
         .arg(format!("--array={array}"))
@@ -574,7 +370,10 @@ fn submit(
             String::from_utf8_lossy(&out.stdout)
         );
     }
-    write_atomic(&dir.join("slurm_job"), format!("{job}\n").as_bytes())?;
+    write_atomic(
+        &dir.join(SweepDir::SLURM_JOB),
+        format!("{job}\n").as_bytes(),
+    )?;
     if verbosity != Verbosity::Quiet {
         eprintln!(
             "submitted {} runs as Slurm array job {job} (--array={array})",
@@ -608,10 +407,11 @@ pub fn task(
     verbosity: Verbosity,
 ) -> Result<ExitCode> {
     let started = Instant::now();
-    let (sweep, entry) = match SweepIndex::read_task(dir, index)? {
+    let sweep_dir = SweepDir::new(dir);
+    let (sweep, entry) = match sweep_dir.task(index)? {
         Some(found) => found,
         None => {
-            let sweep = SweepIndex::read(dir)?;
+            let sweep = sweep_dir.index()?;
             let Some(entry) = sweep.runs.iter().find(|r| r.run.index == index).cloned() else {
                 bail!(
                     "{} has runs 0..{}, not {index}",
@@ -626,20 +426,21 @@ pub fn task(
     let run_dir =
         std::path::absolute(dir.join(&entry.dir)).context("cannot resolve the run directory")?;
     fs::create_dir_all(&run_dir).with_context(|| format!("cannot create {}", run_dir.display()))?;
-    let lock = crate::guard::DirLock::acquire(&run_dir, "run directory")?;
-    if run_complete(&run_dir) {
+    let lock = DirLock::acquire(&run_dir, "run directory")?;
+    if RunDir::new(&run_dir).is_complete() {
         if verbosity != Verbosity::Quiet {
             eprintln!("run {index} is already complete");
         }
         return Ok(ExitCode::SUCCESS);
     }
-    if run_dir.join(CHECKPOINT_FILE).exists() {
+    if run_dir.join(RunDir::CHECKPOINT).exists() {
         return crate::run::resume_locked(&run_dir, threads, verbosity, &lock);
     }
     // What an earlier attempt left is swarm's own, and is replaced; anything else stays.
-    crate::guard::clear_own(&run_dir, DirKind::Run, &[], "run directory")?;
-    let base_path = dir.join("base.ron");
-    let base_bytes = crate::guard::read_regular(&base_path, swarm_scenario::MAX_SCENARIO_BYTES)?;
+    swarm_study::owned::clear_own(&run_dir, DirKind::Run, &[], "run directory")?;
+    let base_path = sweep_dir.file(SweepDir::BASE);
+    let base_bytes =
+        swarm_study::disk::read_regular(&base_path, swarm_scenario::MAX_SCENARIO_BYTES)?;
     if sha256_hex(&base_bytes) != sweep.base_sha256 {
         bail!(
             "{} was changed after the sweep was expanded",
@@ -665,7 +466,7 @@ pub fn task(
         specs.join(" ")
     );
     let copy = crate::run::scenario_copy(&header, &scenario, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
-    write_atomic(&run_dir.join("scenario.ron"), &copy)?;
+    write_atomic(&run_dir.join(RunDir::SCENARIO), &copy)?;
     let plan = RunPlan {
         scenario_file: format!("base.ron (sweep run {index})"),
         out_dir: run_dir,
@@ -677,7 +478,7 @@ pub fn task(
         overrides: specs,
         max_vehicles: swarm_scenario::DEFAULT_MAX_VEHICLES,
         frames: None,
-        trajectory_format: crate::output::TrajectoryFormat::Csv,
+        trajectory_format: swarm_study::TrajectoryFormat::Csv,
         record_ids: None,
     };
     execute(crate::run::Job {
@@ -691,134 +492,17 @@ pub fn task(
     })
 }
 
-/// Summary metrics of one run.
-#[derive(Clone, Copy, Debug, Default)]
-struct Metrics {
-    final_distance: f64,
-    mean_distance: f64,
-    mean_speed: f64,
-    time_near: f64,
-}
-
-/// The metrics `collect` computes, in the summary's column order.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-enum Metric {
-    FinalDistance,
-    MeanDistance,
-    MeanSpeed,
-    TimeNear,
-}
-
-impl Metric {
-    const ALL: [Metric; 4] = [
-        Metric::FinalDistance,
-        Metric::MeanDistance,
-        Metric::MeanSpeed,
-        Metric::TimeNear,
-    ];
-
-    /// Its name, as `--metric` and the summary's header spell it.
-    fn name(self) -> &'static str {
-        match self {
-            Metric::FinalDistance => "final_distance",
-            Metric::MeanDistance => "mean_distance",
-            Metric::MeanSpeed => "mean_speed",
-            Metric::TimeNear => "time_near",
-        }
-    }
-
-    fn from_name(name: &str) -> Result<Self> {
-        Self::ALL
-            .into_iter()
-            .find(|m| m.name() == name)
-            .with_context(|| {
-                let names: Vec<&str> = Self::ALL.iter().map(|m| m.name()).collect();
-                format!(
-                    "unknown metric {name:?}; the metrics are {}",
-                    names.join(", ")
-                )
-            })
-    }
-}
-
-impl Metrics {
-    fn get(&self, metric: Metric) -> f64 {
-        match metric {
-            Metric::FinalDistance => self.final_distance,
-            Metric::MeanDistance => self.mean_distance,
-            Metric::MeanSpeed => self.mean_speed,
-            Metric::TimeNear => self.time_near,
-        }
-    }
-}
-
-/// Reads a run's trajectory and computes its metrics.
-fn metrics(run_dir: &Path, near: f64) -> Result<Metrics> {
-    let scenario_path = run_dir.join("scenario.ron");
-    let (_, scenario) =
-        crate::load::load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
-    let bounds = scenario.config.bounds;
-    let sources = &scenario.config.sources.0;
-    if sources.is_empty() {
-        bail!(
-            "{}: the metrics need at least one source",
-            scenario_path.display()
-        );
-    }
-    let n = scenario.n_agents as usize;
-    let mut last: Vec<Option<(u64, glam::DVec2)>> = vec![None; n];
-    let (mut dist_sum, mut dist_n, mut near_n) = (0.0, 0u64, 0u64);
-    let (mut speed_sum, mut speed_n) = (0.0, 0u64);
-    let size = bounds.size();
-    read_trajectory(run_dir, n, |step, id, p| {
-        let d = swarm_core::nearest_source_distance(sources, &bounds, step, p);
-        dist_sum += d;
-        dist_n += 1;
-        near_n += u64::from(d < near);
-        if let Some((s0, p0)) = last[id] {
-            let delta = bounds.offset(p0, p);
-            // A jump across the world by the seed's edge rule is not motion.
-            if step > s0 && delta.x.abs() <= 0.5 * size.x && delta.y.abs() <= 0.5 * size.y {
-                speed_sum += delta.length() / (step - s0) as f64;
-                speed_n += 1;
-            }
-        }
-        last[id] = Some((step, p));
-    })?;
-    if dist_n == 0 {
-        bail!("the trajectory in {} holds no rows", run_dir.display());
-    }
-    let finals: Vec<f64> = last
-        .iter()
-        .flatten()
-        .map(|(step, p)| swarm_core::nearest_source_distance(sources, &bounds, *step, *p))
-        .collect();
-    Ok(Metrics {
-        final_distance: finals.iter().sum::<f64>() / finals.len().max(1) as f64,
-        mean_distance: dist_sum / dist_n as f64,
-        mean_speed: if speed_n > 0 {
-            speed_sum / speed_n as f64
-        } else {
-            0.0
-        },
-        time_near: near_n as f64 / dist_n as f64,
-    })
-}
-
-fn value_text(v: &SweepValue) -> String {
-    v.to_text()
-}
-
 /// `swarm sweep collect`.
 pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> {
-    let metric = Metric::from_name(&opts.metric)?;
+    let metric: Metric = opts.metric.parse()?;
     if !(opts.near.is_finite() && opts.near > 0.0) {
         bail!("--near must be a positive distance");
     }
-    let index = SweepIndex::read(&opts.dir)?;
+    let sweep_dir = SweepDir::new(&opts.dir);
+    let index = sweep_dir.index()?;
     check_collect_outputs(opts)?;
     let param = parameter_column(&index, opts.param.as_deref())?;
-    let missing = missing_runs(&opts.dir, &index);
+    let missing = sweep_dir.missing_runs(&index);
     if !missing.is_empty() {
         bail!(
             "{} of {} runs are missing or incomplete ({}); finish them with `swarm sweep` on the same sweep file and directory",
@@ -831,12 +515,12 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
     let csv_path = opts
         .output
         .clone()
-        .unwrap_or_else(|| opts.dir.join("summary.csv"));
+        .unwrap_or_else(|| sweep_dir.file(SweepDir::SUMMARY_CSV));
     write_atomic(&csv_path, summary_csv(&index, &metrics).as_bytes())?;
     let plot_path = opts
         .plot
         .clone()
-        .unwrap_or_else(|| opts.dir.join("summary.png"));
+        .unwrap_or_else(|| sweep_dir.file(SweepDir::SUMMARY_PNG));
     write_atomic(&plot_path, &summary_plot(&index, &metrics, param, metric)?)?;
     if verbosity != Verbosity::Quiet {
         eprintln!("wrote {} and {}", csv_path.display(), plot_path.display());
@@ -847,11 +531,16 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
 /// Refuses `-o` and `--plot` files that would replace the sweep's own files, lie inside its
 /// runs, or exist without `--force`.
 fn check_collect_outputs(opts: &CollectOptions) -> Result<()> {
-    let protected: Vec<PathBuf> = ["sweep.json", "sweep.ron", "base.ron", "sweep.sbatch"]
-        .iter()
-        .map(|f| opts.dir.join(f))
-        .collect();
-    let runs = fs::canonicalize(opts.dir.join("runs")).ok();
+    let protected: Vec<PathBuf> = [
+        SweepDir::INDEX,
+        SweepDir::SWEEP,
+        SweepDir::BASE,
+        SweepDir::SBATCH,
+    ]
+    .iter()
+    .map(|f| opts.dir.join(f))
+    .collect();
+    let runs = fs::canonicalize(opts.dir.join(SweepDir::RUNS)).ok();
     for (flag, file) in [("-o", &opts.output), ("--plot", &opts.plot)] {
         if let Some(file) = file {
             let parent = file.parent().filter(|p| !p.as_os_str().is_empty());
@@ -874,20 +563,24 @@ fn check_collect_outputs(opts: &CollectOptions) -> Result<()> {
 /// The parameter on the plot's x axis: `--param`, or the first, or none (replicates).
 fn parameter_column(index: &SweepIndex, param: Option<&str>) -> Result<Option<usize>> {
     match param {
-        Some(p) => Ok(Some(
-            index
-                .parameters
-                .iter()
-                .position(|q| q == p)
-                .with_context(|| {
-                    format!(
-                        "{p:?} is not a parameter of this sweep; they are: {}",
-                        index.parameters.join(", ")
-                    )
-                })?,
-        )),
+        Some(p) => Ok(Some(index.parameter(p).with_context(|| {
+            format!(
+                "{p:?} is not a parameter of this sweep; they are: {}",
+                index.parameters.join(", ")
+            )
+        })?)),
         None => Ok((!index.parameters.is_empty()).then_some(0)),
     }
+}
+
+/// The metrics of one run, its scenario loaded with the command line's limits.
+fn run_metrics(run: &RunDir, near: f64) -> Result<Metrics> {
+    let (_, scenario) = crate::load::load_scenario(
+        &run.scenario_path(),
+        &[],
+        swarm_scenario::DEFAULT_MAX_VEHICLES,
+    )?;
+    Ok(Metrics::of_run(run, &scenario, near)?)
 }
 
 /// Every run's metrics, in index order, read on a pool of `--threads`.
@@ -906,40 +599,13 @@ fn every_run_metrics(opts: &CollectOptions, index: &SweepIndex) -> Result<Vec<Me
             .runs
             .par_iter()
             .map(|r| {
-                metrics(&opts.dir.join(&r.dir), opts.near)
+                run_metrics(&SweepDir::new(&opts.dir).run(r), opts.near)
                     .with_context(|| format!("run {}", r.run.index))
             })
             .collect()
     });
     // The first failure in index order is the one reported, whatever the threads did.
     each.into_iter().collect()
-}
-
-/// `summary.csv`: `index,replicate,seed`, the parameters, then every metric, a row per run.
-fn summary_csv(index: &SweepIndex, metrics: &[Metrics]) -> String {
-    let mut csv = String::from("index,replicate,seed");
-    for p in &index.parameters {
-        csv.push(',');
-        csv.push_str(&csv_field(p));
-    }
-    for m in Metric::ALL {
-        csv.push(',');
-        csv.push_str(m.name());
-    }
-    csv.push('\n');
-    for (entry, m) in index.runs.iter().zip(metrics) {
-        let r = &entry.run;
-        csv.push_str(&format!("{},{},{}", r.index, r.replicate, r.seed));
-        for v in &r.values {
-            csv.push(',');
-            csv.push_str(&csv_field(&value_text(v)));
-        }
-        for metric in Metric::ALL {
-            csv.push_str(&format!(",{}", m.get(metric)));
-        }
-        csv.push('\n');
-    }
-    csv
 }
 
 /// `summary.png`: `metric` of every run against parameter `param` (or the replicate). Text
@@ -956,7 +622,7 @@ fn summary_plot(
     for (entry, m) in index.runs.iter().zip(metrics) {
         let r = &entry.run;
         let x_label = match param {
-            Some(k) => value_text(&r.values[k]),
+            Some(k) => r.values[k].to_text(),
             None => r.replicate.to_string(),
         };
         let x = match param.map(|k| &r.values[k]) {
@@ -1002,15 +668,6 @@ fn summary_plot(
         600,
     )?;
     swarm_render::encode_png(&canvas).context("cannot encode the plot")
-}
-
-/// Quotes a CSV field when it holds a comma or a quote.
-fn csv_field(text: &str) -> String {
-    if text.contains([',', '"', '\n']) {
-        format!("\"{}\"", text.replace('"', "\"\""))
-    } else {
-        text.to_string()
-    }
 }
 
 #[cfg(test)]

@@ -173,3 +173,16 @@ pub struct Pose {
     /// Heading in radians, counter-clockwise from +x (0 for point agents).
     pub heading: f64,
 }
+
+/// What an agent is.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub enum AgentBody {
+    /// A differential-drive vehicle of the given kind.
+    Vehicle(KindIndex),
+    /// A point agent climbing the gradient.
+    Gradient(GradientFollower),
+}
+
+/// The id the next spawned agent gets.
+#[derive(bevy_ecs::resource::Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct NextAgentId(pub u32);

@@ -3,10 +3,11 @@
 
 use bevy_ecs::prelude::*;
 
-use crate::components::{AgentId, GradientFollower, Heading, KindIndex, Pose, Position};
+use crate::components::{
+    AgentBody, AgentId, GradientFollower, Heading, KindIndex, NextAgentId, Pose, Position,
+};
 use crate::config::SimClock;
 use crate::lanes::Real;
-use crate::sim::{AgentBody, NextAgentId};
 
 /// Every living agent at the step [`Extracted::step`], in [`AgentId`] order: what the extract
 /// schedule ([`crate::SimSystems::Extract`]) writes and outputs read.

@@ -28,6 +28,13 @@
 use std::fmt::Debug;
 use std::ops::{Add, AddAssign, Div, Mul, Neg, Sub};
 
+/// Vehicles per chunk: the lane count of the kernels' loops.
+pub(crate) const LANES: usize = 64;
+
+/// The SIMD path the kernels run on, detected from the CPU when the simulation is built.
+#[derive(bevy_ecs::resource::Resource, Clone, Copy, Debug, PartialEq, Eq)]
+pub struct SimdChoice(pub SimdPath);
+
 /// A floating-point type the engine can run in: `f64` (the seed-exact default) or `f32`.
 ///
 /// Components that hold state ([`crate::Position`], [`crate::Heading`], …) are generic over

@@ -91,22 +91,21 @@ pub use components::{
     ActiveWindow, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS,
     N_MOTORS, Pose, Position, SensorReadings, SourceField, SourceId, WheelSpeeds,
 };
+pub use components::{AgentBody, NextAgentId};
 pub use config::{
     Connection, Emission, MutualMethod, MutualSettings, NoiseSettings, Precision, Response,
     SensorSpec, SimClock, SimConfig, Sources, VehicleKindError, VehicleKinds, VehicleParams,
 };
 pub use extract::Extracted;
 pub use field::{FieldShape, Modality, Motion, Source, field_at, nearest_source_distance};
-pub use lanes::{Real, SimdPath, SimdPathError};
+pub use lanes::{Real, SimdChoice, SimdPath, SimdPathError};
 pub use model::{ActiveField, Model};
 pub use mutual::{EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, GridCost, MutualField};
 pub use noise::{normal_pair, splitmix64, step_key};
 pub use parallel::{MUTUAL_PARALLEL_THRESHOLD, PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
-pub use phases::{KeepSignals, PhaseMode, SimdChoice};
+pub use phases::{KeepSignals, PhaseMode};
 pub use schedule::{ExtractSchedule, SimSystems, TickSchedule};
-pub use sim::{
-    AgentBody, AgentState, NextAgentId, SimBuildError, SimState, Simulation, SpawnAgent,
-};
+pub use sim::{AgentState, SimBuildError, SimState, Simulation, SpawnAgent};
 
 /// The world position of the body-frame point `body` of a vehicle at `pose` whose heading has
 /// sine and cosine `(sin, cos)`: the seed's body transform, by the engine's own arithmetic (for

@@ -7,32 +7,23 @@ use serde::{Deserialize, Serialize};
 
 use crate::bounds::WorldBounds;
 use crate::components::{
-    ActiveWindow, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS, Pose,
-    Position, SensorReadings, SourceField, SourceId, WheelSpeeds,
+    ActiveWindow, AgentBody, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex,
+    MAX_SENSORS, NextAgentId, Pose, Position, SensorReadings, SourceField, SourceId, WheelSpeeds,
 };
 use crate::config::{
     NoiseSettings, Precision, SimClock, SimConfig, Sources, VehicleKindError, VehicleKinds,
 };
 use crate::extract::Extracted;
 use crate::field::{Modality, Motion, Source};
-use crate::lanes::{Real, SimdPath};
+use crate::lanes::{Real, SimdChoice, SimdPath};
 use crate::model::{ActiveField, Model, SourceScratch};
 use crate::mutual::MutualField;
 use crate::parallel::Parallelism;
-use crate::phases::{KeepSignals, PhaseMode, SimdChoice};
+use crate::phases::{KeepSignals, PhaseMode};
 use crate::schedule::{
     Core, SimSystems, extract_schedule, sense_schedule, set_schedule, tick_schedule,
     with_sensor_count,
 };
-
-/// What an agent is.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub enum AgentBody {
-    /// A differential-drive vehicle of the given kind.
-    Vehicle(KindIndex),
-    /// A point agent climbing the gradient.
-    Gradient(GradientFollower),
-}
 
 /// One agent's dynamic state, as plain data.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -78,10 +69,6 @@ impl SimState {
         }
     }
 }
-
-/// The id the next spawned agent gets.
-#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
-pub struct NextAgentId(pub u32);
 
 /// Why a simulation could not be built, or an agent not spawned.
 #[derive(Clone, Debug, PartialEq, Eq)]

@@ -24,9 +24,9 @@ use crate::bounds::{Boundary, WorldBounds};
 use crate::components::{AgentId, KindIndex, MAX_SENSORS, Position};
 use crate::config::{Emission, MutualMethod, MutualSettings, VehicleKinds, VehicleParams};
 use crate::field::{FieldShape, Modality};
+use crate::lanes::{LANES, SimdChoice};
 use crate::lanes::{Real, SimdPath};
 use crate::parallel::Parallelism;
-use crate::phases::{LANES, SimdChoice};
 
 /// Above this many emitters in a group, `Auto` uses the grid (when it can).
 pub const GRID_THRESHOLD: usize = 2000;

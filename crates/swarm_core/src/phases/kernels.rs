@@ -18,15 +18,12 @@ use crate::components::{
     AgentId, Heading, HeadingTrig, N_MOTORS, Position, SensorReadings, WheelSpeeds,
 };
 use crate::field::{Shape, gaussian, inverse_square};
-use crate::lanes::{Real, sin_cos_lanes};
+use crate::lanes::{LANES, Real, sin_cos_lanes};
 use crate::model::{
     ActiveField, BoundsModel, KindModel, NoiseModel, ResponseModel, inhibitory, peaked, sigmoid,
 };
 use crate::mutual::MutualView;
 use crate::noise::{MOTOR_PAIR, normal_pairs, widen};
-
-/// Vehicles per chunk: the lane count of the kernels' loops.
-pub(crate) const LANES: usize = 64;
 
 /// The world position of body-frame point `(px, py)` of a vehicle at `(x, y)` whose heading
 /// has sine `sin` and cosine `cos`: the seed's affine body transform, in the order `np.dot`

@@ -19,7 +19,8 @@ use std::ops::{Deref, DerefMut, Range};
 use bevy_ecs::prelude::*;
 use bevy_ecs::system::SystemParam;
 
-pub(crate) use kernels::{LANES, body_to_world, bound_positions};
+pub(crate) use crate::lanes::LANES;
+pub(crate) use kernels::{body_to_world, bound_positions};
 
 use crate::bounds::{Boundary, WorldBounds, near_image};
 use crate::components::{
@@ -27,16 +28,12 @@ use crate::components::{
     SensorReadings, WheelSpeeds,
 };
 use crate::config::{SimClock, VehicleKinds};
-use crate::lanes::{Real, SimdPath, dispatch};
+use crate::lanes::{Real, SimdChoice, SimdPath, dispatch};
 use crate::model::{ActiveField, Model};
 use crate::mutual::{MutualField, MutualView};
 use crate::noise::step_key;
 use crate::parallel::Parallelism;
 use kernels::{ActContext, SenseContext};
-
-/// The SIMD path the kernels run on, detected from the CPU when the simulation is built.
-#[derive(Resource, Clone, Copy, Debug, PartialEq, Eq)]
-pub struct SimdChoice(pub SimdPath);
 
 /// Whether the four vehicle phases run fused, in one system, or split, one system per set.
 ///
