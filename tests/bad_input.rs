@@ -299,7 +299,7 @@ fn bad_wiring_is_rejected_with_its_field_path() {
         GOOD.replace(
             "vehicles: [(kind: \"2b\", pose: (x: 0.5, y: 0.5, theta: 0.0))],",
             &format!(
-                "kinds: [(name: \"mine\", sensors: [(position: (x: 0.03, y: 0.03), modality: {modality}), (position: (x: 0.03, y: -0.03))], wiring: {wiring}, response: {response})],\n    vehicles: [(kind: \"mine\", pose: (x: 0.5, y: 0.5, theta: 0.0))],"
+                "kinds: [(name: \"mine\", sensors: [(position: (x: 0.03, y: 0.03), gain: 10.0, modality: {modality}), (position: (x: 0.03, y: -0.03), gain: 10.0)], wiring: {wiring}, response: {response})],\n    vehicles: [(kind: \"mine\", pose: (x: 0.5, y: 0.5, theta: 0.0))],"
             ),
         )
     };

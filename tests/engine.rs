@@ -227,7 +227,13 @@ fn signals(sim: &mut Simulation, precision: Precision) -> Vec<[f64; 4]> {
 /// switching sources, point agents and carried sources (grid and exact).
 #[test]
 fn snapshots_restore_bit_for_bit() {
-    for name in ["zoo", "moving_light", "chase", "mutual_100k"] {
+    for name in [
+        "zoo",
+        "moving_light",
+        "chase",
+        "mutual_100k",
+        "vehicles_as_data",
+    ] {
         let s = capped(name, 6_000);
         for precision in [Precision::F64, Precision::F32] {
             let mut config = s.config.clone();

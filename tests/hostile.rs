@@ -434,7 +434,7 @@ fn drawing_costs_are_bounded_by_the_image() {
               render: (width: 640, height: 480, decorations: true))"
         )
     };
-    let custom = "kinds: [(name: \"big\", body_diameter: 50.0, sensors: [(position: (x: 25.0, y: 10.0)), (position: (x: 25.0, y: -10.0))], wiring: [[0.0, 1.0], [1.0, 0.0]])],";
+    let custom = "kinds: [(name: \"big\", body_diameter: 50.0, sensors: [(position: (x: 25.0, y: 10.0), gain: 10.0), (position: (x: 25.0, y: -10.0), gain: 10.0)], wiring: [[0.0, 1.0], [1.0, 0.0]])],";
     for (name, text) in [
         ("tiny", world("0.001", "0.001", "", "2b")),
         ("thin", world("2.0", "1e-9", "", "2b")),

@@ -5,8 +5,9 @@
 
 use glam::DVec2;
 use swarm_core::{
-    AgentBody, AgentState, Boundary, FieldShape, MAX_SENSORS, Pose, Response, SimConfig, SimState,
-    WorldBounds, normal_pair, step_key,
+    AgentBody, AgentState, Boundary, DelayState, FieldShape, HEADING_PAIR, Integrator, MAX_SENSORS,
+    NoiseDistribution, Pose, Response, SimConfig, SimState, TurnLaw, WorldBounds, normal_pair,
+    step_key, uniform_pair,
 };
 
 /// The field of one source of `shape` and `amplitude` at squared distance `d2`.
@@ -14,6 +15,8 @@ fn shape_value(shape: FieldShape, amplitude: f64, d2: f64) -> f64 {
     match shape {
         FieldShape::Gaussian { sigma } => amplitude * (-sigma * d2).exp(),
         FieldShape::InverseSquare { core } => amplitude / (1.0 + d2 / (core * core)),
+        FieldShape::Power { core, exponent } => amplitude / (d2.sqrt() + core).powf(exponent),
+        FieldShape::Lamp { height } => amplitude * height / (d2 + height * height).sqrt(),
     }
 }
 
@@ -23,6 +26,13 @@ fn response(r: Response, s: f64) -> f64 {
         Response::Inhibitory { level } => (level - s).max(0.0),
         Response::Sigmoid { threshold, slope } => 1.0 / (1.0 + (-slope * (s - threshold)).exp()),
         Response::Peaked { center, width } => (-((s - center) / width).powi(2)).exp(),
+        Response::Step { threshold, height } => {
+            if s >= threshold {
+                height
+            } else {
+                0.0
+            }
+        }
     }
 }
 
@@ -80,6 +90,10 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
         .map(|s| (s.world_position_at(t, b), s.amplitude, s.shape, s.modality))
         .collect();
     let key = step_key(config.noise.seed, t);
+    let deviates = |id: u32, pair: u64| match config.noise.distribution {
+        NoiseDistribution::Gaussian => normal_pair::<f64>(key, id, pair),
+        NoiseDistribution::Uniform => uniform_pair::<f64>(key, id, pair),
+    };
     let carriers: Vec<(u32, DVec2, swarm_core::Emission)> = state
         .agents
         .iter()
@@ -90,6 +104,7 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
             AgentBody::Gradient(_) => None,
         })
         .collect();
+    let delays = std::cell::RefCell::new(Vec::new());
     let agents = state
         .agents
         .iter()
@@ -106,6 +121,18 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
                             FieldShape::InverseSquare { core } => {
                                 let q = 1.0 + d.length_squared() / (core * core);
                                 -2.0 * amplitude / (core * core * q * q) * d
+                            }
+                            FieldShape::Power { core, exponent } => {
+                                let r = d.length();
+                                if r == 0.0 {
+                                    DVec2::ZERO
+                                } else {
+                                    -exponent * amplitude / (r + core).powf(exponent + 1.0) * d / r
+                                }
+                            }
+                            FieldShape::Lamp { height } => {
+                                let q = d.length_squared() + height * height;
+                                -amplitude * height / (q * q.sqrt()) * d
                             }
                         };
                     }
@@ -137,9 +164,30 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
                         }
                         readings[i] = sensor.gain * value;
                         if config.noise.sensor > 0.0 {
-                            let (z0, z1) = normal_pair::<f64>(key, a.id.0, (i / 2) as u64);
+                            let (z0, z1) = deviates(a.id.0, (i / 2) as u64);
                             readings[i] += config.noise.sensor * [z0, z1][i % 2];
                         }
+                    }
+                    if kind.delay > 0 {
+                        // The motors act on the readings of `delay` steps ago; this step's
+                        // take the oldest row's place in the ring.
+                        let (k, n) = (kind.delay as usize, kind.sensors.len());
+                        let mut line = state
+                            .delays
+                            .iter()
+                            .find(|d| d.id == a.id)
+                            .cloned()
+                            .unwrap_or(DelayState {
+                                id: a.id,
+                                next: 0,
+                                past: vec![0.0; k * n],
+                            });
+                        let row = line.next as usize * n;
+                        for (i, r) in readings.iter_mut().take(n).enumerate() {
+                            std::mem::swap(r, &mut line.past[row + i]);
+                        }
+                        line.next = ((line.next as usize + 1) % k) as u32;
+                        delays.borrow_mut().push(line);
                     }
                     let mut wheels = kind.bias;
                     for conn in &kind.connections {
@@ -147,14 +195,52 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
                             conn.weight * response(conn.response, readings[conn.sensor]);
                     }
                     if config.noise.motor > 0.0 {
-                        let (z0, z1) = normal_pair::<f64>(key, a.id.0, 2);
+                        let (z0, z1) = deviates(a.id.0, 2);
                         wheels[0] += config.noise.motor * z0;
                         wheels[1] += config.noise.motor * z1;
                     }
+                    let limits = kind.motor_limits;
+                    for w in &mut wheels {
+                        *w = w
+                            .max(limits.min.unwrap_or(f64::NEG_INFINITY))
+                            .min(limits.max.unwrap_or(f64::INFINITY));
+                    }
                     let ratio = kind.wheel_radius / kind.body_diameter;
-                    pose.heading += kind.heading_step * ratio * (wheels[1] - wheels[0]);
-                    let forward = kind.position_step * ratio * (wheels[1] + wheels[0]);
-                    pose.position += forward * DVec2::new(pose.heading.cos(), pose.heading.sin());
+                    let mut turn = kind.heading_step * ratio * (wheels[1] - wheels[0]);
+                    if kind.turn == TurnLaw::Atan {
+                        turn = turn.atan();
+                    }
+                    if config.noise.heading > 0.0 {
+                        turn += config.noise.heading * deviates(a.id.0, HEADING_PAIR).0;
+                    }
+                    let step = kind.position_step * ratio * (wheels[1] + wheels[0]);
+                    let along = |h: f64| DVec2::new(h.cos(), h.sin());
+                    match kind.integrator {
+                        Integrator::TurnThenMove => {
+                            pose.heading += turn;
+                            pose.position += step * along(pose.heading);
+                        }
+                        Integrator::MoveThenTurn => {
+                            pose.position += step * along(pose.heading);
+                            pose.heading += turn;
+                        }
+                        Integrator::Arc => {
+                            // The exact arc of radius step/turn: from the centre of the
+                            // turning circle, or straight on without a turn.
+                            if turn.abs() < 1e-6 {
+                                // Where the radius is too large for the formula below to
+                                // keep its digits: the chord's series to second order.
+                                let chord = step * (1.0 - turn * turn / 24.0);
+                                pose.position += chord * along(pose.heading + 0.5 * turn);
+                            } else {
+                                let radius = step / turn;
+                                let (h0, h1) = (pose.heading, pose.heading + turn);
+                                pose.position +=
+                                    radius * DVec2::new(h1.sin() - h0.sin(), h0.cos() - h1.cos());
+                            }
+                            pose.heading += turn;
+                        }
+                    }
                     bound(b, &mut pose, true);
                 }
             }
@@ -165,5 +251,6 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
         step: t + 1,
         next_id: state.next_id,
         agents,
+        delays: delays.into_inner(),
     }
 }

@@ -296,3 +296,44 @@ fn an_npy_run_resumes_to_the_same_bytes() {
     );
     swarm_ok(["plot", cut.to_str().unwrap(), "-q"]);
 }
+
+/// A run whose kinds delay their readings resumes to the same bytes: the readings' history
+/// is part of the checkpoint.
+#[test]
+fn a_run_with_delayed_readings_resumes_to_the_same_bytes() {
+    let dir = TempDir::new("resume-delay");
+    let args = |out: &Path| -> Vec<String> {
+        [
+            "run",
+            scenario("vehicles_as_data.ron").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--set",
+            "steps=100000",
+            "--record-every",
+            "500",
+            "--checkpoint-every",
+            "1000",
+            "--no-frames",
+            "-q",
+        ]
+        .map(String::from)
+        .to_vec()
+    };
+    let cut = dir.join("cut");
+    let child = spawn(args(&cut));
+    wait_until("a checkpoint", || cut.join("checkpoint.bin").exists());
+    kill(&child, "-TERM");
+    let mut child = child;
+    assert_eq!(child.wait().unwrap().code(), Some(143));
+    let stopped = checkpoint_step(&cut);
+    assert!(stopped < 100_000, "the run finished before the signal");
+    swarm_ok(["resume", cut.to_str().unwrap(), "-q"]);
+    let whole = dir.join("whole");
+    swarm_ok(args(&whole));
+    assert!(
+        fs::read(cut.join("trajectory.csv")).unwrap()
+            == fs::read(whole.join("trajectory.csv")).unwrap(),
+        "the resumed trajectory differs (stopped at step {stopped})"
+    );
+}

@@ -19,4 +19,5 @@ mod seed;
 mod sweep;
 mod tidy;
 mod util;
+mod vehicles;
 mod zoo;

@@ -89,6 +89,46 @@ pub enum Response {
         /// How wide the preference is.
         width: f64,
     },
+    /// `height` if `s >= threshold`, else 0: a hard threshold.
+    Step {
+        /// The reading from which the drive is `height`.
+        threshold: f64,
+        /// The drive at and above the threshold.
+        height: f64,
+    },
+}
+
+/// How a kind's pose advances in one step, from its forward drive and its heading change.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Integrator {
+    /// Turn, then move along the new heading: the seed's rule.
+    #[default]
+    TurnThenMove,
+    /// Move along the old heading, then turn: explicit Euler.
+    MoveThenTurn,
+    /// Along the exact circular arc of constant wheel speeds over the step: the chord of the
+    /// arc, at the heading halfway through the turn; a straight line when the turn is zero.
+    Arc,
+}
+
+/// How the difference of the wheel drives becomes a heading change.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum TurnLaw {
+    /// `heading_step · (r/D) · (right − left)`, the seed's.
+    #[default]
+    Linear,
+    /// `atan(heading_step · (r/D) · (right − left))`.
+    Atan,
+}
+
+/// Bounds on each motor's drive, applied after the bias, the weighted responses and motor
+/// noise are summed, and before integration. Either may be absent.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct MotorLimits {
+    /// The least drive.
+    pub min: Option<f64>,
+    /// The greatest drive.
+    pub max: Option<f64>,
 }
 
 /// One sensor on a vehicle's body.
@@ -147,6 +187,18 @@ pub struct VehicleParams {
     pub heading_step: f64,
     /// A source the vehicle carries, if any.
     pub carries: Option<Emission>,
+    /// Bounds on each motor's drive.
+    #[serde(default)]
+    pub motor_limits: MotorLimits,
+    /// How the pose advances.
+    #[serde(default)]
+    pub integrator: Integrator,
+    /// How the wheels' difference turns the vehicle.
+    #[serde(default)]
+    pub turn: TurnLaw,
+    /// The motors act on the readings of this many steps earlier (zeros before the first).
+    #[serde(default)]
+    pub delay: u32,
 }
 
 impl VehicleParams {
@@ -171,6 +223,10 @@ impl VehicleParams {
             position_step: 0.005,
             heading_step: 4.0,
             carries: None,
+            motor_limits: MotorLimits::default(),
+            integrator: Integrator::TurnThenMove,
+            turn: TurnLaw::Linear,
+            delay: 0,
         }
     }
 
@@ -272,14 +328,31 @@ pub struct MutualSettings {
     pub cell: Option<f64>,
 }
 
-/// Sensor and motor noise: Gaussian, with these standard deviations, drawn from per-vehicle
-/// streams keyed by the seed, the vehicle's id and the step.
+/// Sensor, motor and heading noise, drawn from per-vehicle streams keyed by the seed, the
+/// vehicle's id and the step.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct NoiseSettings {
     /// The seed of the streams.
     pub seed: u64,
-    /// Standard deviation added to every sensor reading.
+    /// The scale of the noise added to every sensor reading: the standard deviation of
+    /// Gaussian noise, the half-width of uniform noise.
     pub sensor: f64,
-    /// Standard deviation added to every wheel speed.
+    /// The scale of the noise added to every wheel's drive.
     pub motor: f64,
+    /// The scale of the noise added to every vehicle's heading change.
+    #[serde(default)]
+    pub heading: f64,
+    /// How the deviates are distributed.
+    #[serde(default)]
+    pub distribution: NoiseDistribution,
+}
+
+/// The distribution of noise deviates.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub enum NoiseDistribution {
+    /// Normal, with the scale as standard deviation.
+    #[default]
+    Gaussian,
+    /// Uniform on [−scale, scale).
+    Uniform,
 }

@@ -26,6 +26,20 @@ pub enum FieldShape {
         /// The core radius below which the field flattens.
         core: f64,
     },
+    /// `amplitude / (d + core)^exponent`: a power law, finite at the source.
+    Power {
+        /// The distance added to `d`, at least 1e-30 (a zero core would be infinite at the
+        /// source).
+        core: f64,
+        /// The power, in (0, 64].
+        exponent: f64,
+    },
+    /// `amplitude · height / √(d^2 + height^2)`: a Lambertian lamp `height` above the plane
+    /// (its intensity on the floor below it, seen straight up).
+    Lamp {
+        /// The lamp's height above the plane.
+        height: f64,
+    },
 }
 
 /// What a stimulus is; each sensor responds to one modality only.
@@ -216,6 +230,20 @@ pub(crate) enum Shape<F> {
         /// `core²`.
         core2: F,
     },
+    /// `amplitude / (d + core)^exponent`.
+    Power {
+        /// `core`.
+        core: F,
+        /// `−exponent`.
+        neg_exponent: F,
+    },
+    /// `amplitude · height / √(d² + height²)`.
+    Lamp {
+        /// `height`.
+        height: F,
+        /// `height²`.
+        height2: F,
+    },
 }
 
 impl FieldShape {
@@ -228,6 +256,14 @@ impl FieldShape {
             FieldShape::InverseSquare { core } => Shape::InverseSquare {
                 core2: F::from_f64(core * core),
             },
+            FieldShape::Power { core, exponent } => Shape::Power {
+                core: F::from_f64(core),
+                neg_exponent: F::from_f64(-exponent),
+            },
+            FieldShape::Lamp { height } => Shape::Lamp {
+                height: F::from_f64(height),
+                height2: F::from_f64(height * height),
+            },
         }
     }
 }
@@ -239,6 +275,28 @@ impl<F: Real> Shape<F> {
         match self {
             Shape::Gaussian { neg_sigma } => gaussian(amplitude, neg_sigma, d2),
             Shape::InverseSquare { core2 } => inverse_square(amplitude, core2, d2),
+            Shape::Power { core, neg_exponent } => power(amplitude, core, neg_exponent, d2),
+            Shape::Lamp { height, height2 } => lamp(amplitude, height, height2, d2),
+        }
+    }
+
+    /// The same shape in precision `G`.
+    #[inline]
+    pub(crate) fn convert<G: Real>(self) -> Shape<G> {
+        let f = |v: F| G::from_f64(v.to_f64());
+        match self {
+            Shape::Gaussian { neg_sigma } => Shape::Gaussian {
+                neg_sigma: f(neg_sigma),
+            },
+            Shape::InverseSquare { core2 } => Shape::InverseSquare { core2: f(core2) },
+            Shape::Power { core, neg_exponent } => Shape::Power {
+                core: f(core),
+                neg_exponent: f(neg_exponent),
+            },
+            Shape::Lamp { height, height2 } => Shape::Lamp {
+                height: f(height),
+                height2: f(height2),
+            },
         }
     }
 
@@ -258,6 +316,21 @@ impl<F: Real> Shape<F> {
                 let k = -(amplitude + amplitude) / (core2 * q * q);
                 (k * dx, k * dy)
             }
+            Shape::Power { core, neg_exponent } => {
+                // d/dd a (d + c)^−p = −p a (d + c)^(−p−1), along the unit offset; none at d = 0.
+                let d = d2.sqrt();
+                if d == F::ZERO {
+                    return (F::ZERO, F::ZERO);
+                }
+                let v = power(amplitude, core, neg_exponent, d2);
+                let k = neg_exponent * v / ((d + core) * d);
+                (k * dx, k * dy)
+            }
+            Shape::Lamp { height, height2 } => {
+                let q = d2 + height2;
+                let k = -lamp(amplitude, height, height2, d2) / q;
+                (k * dx, k * dy)
+            }
         }
     }
 }
@@ -274,6 +347,19 @@ pub(crate) fn gaussian<F: Real>(amplitude: F, neg_sigma: F, d2: F) -> F {
 #[inline(always)]
 pub(crate) fn inverse_square<F: Real>(amplitude: F, core2: F, d2: F) -> F {
     amplitude / (F::ONE + d2 / core2)
+}
+
+/// `amplitude · (√d2 + core)^neg_exponent`, as `exp(neg_exponent · ln(√d2 + core))` by the
+/// lane functions (the base is at least `core`, a positive normal number).
+#[inline(always)]
+pub(crate) fn power<F: Real>(amplitude: F, core: F, neg_exponent: F, d2: F) -> F {
+    amplitude * F::exp(neg_exponent * F::ln(d2.sqrt() + core))
+}
+
+/// `amplitude · height / √(d2 + height2)`.
+#[inline(always)]
+pub(crate) fn lamp<F: Real>(amplitude: F, height: F, height2: F, d2: F) -> F {
+    amplitude * height / (d2 + height2).sqrt()
 }
 
 /// The summed field of all `sources` at `point`, in f64 by the engine's arithmetic: the
@@ -379,6 +465,15 @@ mod tests {
         let shapes = [
             FieldShape::Gaussian { sigma: 0.7 },
             FieldShape::InverseSquare { core: 0.3 },
+            FieldShape::Power {
+                core: 0.1,
+                exponent: 2.0,
+            },
+            FieldShape::Power {
+                core: 1e-30,
+                exponent: 1.0,
+            },
+            FieldShape::Lamp { height: 0.4 },
         ];
         for shape in shapes {
             let s = shape.in_precision::<f64>();
@@ -400,8 +495,10 @@ mod tests {
             let formula = match shape {
                 FieldShape::Gaussian { sigma } => a * (-sigma * d2).exp(),
                 FieldShape::InverseSquare { core } => a / (1.0 + d2 / (core * core)),
+                FieldShape::Power { core, exponent } => a / (d2.sqrt() + core).powf(exponent),
+                FieldShape::Lamp { height } => a * height / (d2 + height * height).sqrt(),
             };
-            assert!((f(p) - formula).abs() <= 4e-16 * formula, "{shape:?}");
+            assert!((f(p) - formula).abs() <= 8e-16 * formula, "{shape:?}");
         }
     }
 }

@@ -88,7 +88,8 @@ pub trait Real:
     /// The correctly rounded square root (IEEE, so every vector width gives the same bits).
     fn sqrt(self) -> Self;
     /// `ln x` by the lane algorithm, for positive normal finite `x` (the uniforms of the
-    /// noise generator); other inputs give unspecified values.
+    /// noise generator, and the distances of the `Power` field); other inputs give
+    /// unspecified values.
     fn ln(x: Self) -> Self;
 
     /// `(sin x, cos x)` by the lane algorithm, or the standard library outside `TRIG_LIMIT`.
@@ -372,6 +373,34 @@ pub fn sin_cos_lanes<F: Real, const N: usize>(x: &[F; N], sin: &mut [F; N], cos:
     }
 }
 
+/// `atan x` by IEEE operations alone, so that every SIMD path gives the same bits: `|x|` is
+/// folded into [0, 1] by `atan x = π/2 − atan(1/x)`, halved three times by
+/// `atan t = 2 atan(t / (1 + √(1 + t²)))` to |t| ≤ tan(π/32) < 0.0985, and summed by the
+/// Taylor series to t¹⁷, whose next term is below 1e-18. NaN gives NaN and ±∞ gives ±π/2.
+#[inline(always)]
+pub fn atan<F: Real>(x: F) -> F {
+    let one = F::ONE;
+    let a = x.abs();
+    let fold = a > one;
+    let mut t = if fold { one / a } else { a };
+    for _ in 0..3 {
+        t = t / (one + (one + t * t).sqrt());
+    }
+    let z = t * t;
+    let mut p = F::ZERO;
+    for k in (1..=8).rev() {
+        let term = F::from_f64(if k % 2 == 0 { 1.0 } else { -1.0 } / (2 * k + 1) as f64);
+        p = p * z + term;
+    }
+    let r = F::from_f64(8.0) * (t + t * (z * p));
+    let r = if fold {
+        F::from_f64(std::f64::consts::FRAC_PI_2) - r
+    } else {
+        r
+    };
+    if x < F::ZERO { -r } else { r }
+}
+
 /// A vector width the kernels are compiled for, as a proof that this CPU can run it.
 ///
 /// A value can only be made by [`SimdPath::detect`], [`SimdPath::supported`],
@@ -638,6 +667,36 @@ mod tests {
         assert!(worst.0 <= 2 && worst.1 <= 2, "worst {worst:?} ulp");
         assert_eq!(<f64 as Real>::ln(1.0), 0.0);
         assert_eq!(<f32 as Real>::ln(1.0), 0.0);
+    }
+
+    /// Beyond the unit interval too: the `Power` field takes the log of distances from its
+    /// least core, 1e-30, to far across a world.
+    #[test]
+    fn ln_is_within_two_ulp_of_std_from_1e_minus_30_to_1e12() {
+        let mut worst = (0, 0);
+        for e in points(200_000, -30.0, 12.0) {
+            let x = 10f64.powf(e);
+            worst.0 = worst.0.max(ulps64(<f64 as Real>::ln(x), x.ln()));
+            let y = x as f32;
+            worst.1 = worst.1.max(ulps32(<f32 as Real>::ln(y), y.ln()));
+        }
+        assert!(worst.0 <= 2 && worst.1 <= 2, "worst {worst:?} ulp");
+    }
+
+    #[test]
+    fn atan_matches_std_in_both_precisions() {
+        let mut worst = (0f64, 0f64);
+        for x in points(20_001, -40.0, 40.0).chain([0.0, 1.0, -1.0, 1e-300, 1e300]) {
+            let e64 = (atan(x) - x.atan()).abs();
+            let x32 = x as f32;
+            let e32 = f64::from((atan(x32) - x32.atan()).abs());
+            worst = (worst.0.max(e64), worst.1.max(e32));
+        }
+        assert!(worst.0 <= 4.5e-16, "f64: {:e}", worst.0);
+        assert!(worst.1 <= 2.5e-7, "f32: {:e}", worst.1);
+        assert!(atan(f64::NAN).is_nan());
+        assert_eq!(atan(f64::INFINITY), std::f64::consts::FRAC_PI_2);
+        assert_eq!(atan(-0.0f64), 0.0);
     }
 
     #[test]

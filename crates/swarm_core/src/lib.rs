@@ -75,6 +75,7 @@
 mod bounds;
 mod components;
 mod config;
+mod delay;
 mod extract;
 mod field;
 pub mod lanes;
@@ -93,15 +94,17 @@ pub use components::{
 };
 pub use components::{AgentBody, NextAgentId};
 pub use config::{
-    Connection, Emission, MutualMethod, MutualSettings, NoiseSettings, Precision, Response,
-    SensorSpec, SimClock, SimConfig, Sources, VehicleKindError, VehicleKinds, VehicleParams,
+    Connection, Emission, Integrator, MotorLimits, MutualMethod, MutualSettings, NoiseDistribution,
+    NoiseSettings, Precision, Response, SensorSpec, SimClock, SimConfig, Sources, TurnLaw,
+    VehicleKindError, VehicleKinds, VehicleParams,
 };
+pub use delay::{DelayLines, DelayState};
 pub use extract::Extracted;
 pub use field::{FieldShape, Modality, Motion, Source, field_at, nearest_source_distance};
 pub use lanes::{Real, SimdChoice, SimdPath, SimdPathError};
 pub use model::{ActiveField, Model};
 pub use mutual::{EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, GridCost, MutualField};
-pub use noise::{normal_pair, splitmix64, step_key};
+pub use noise::{HEADING_PAIR, normal_pair, splitmix64, step_key, uniform_pair};
 pub use parallel::{MUTUAL_PARALLEL_THRESHOLD, PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
 pub use phases::{KeepSignals, PhaseMode};
 pub use schedule::{ExtractSchedule, SimSystems, TickSchedule};

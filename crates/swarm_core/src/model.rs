@@ -8,7 +8,10 @@ use bevy_ecs::prelude::*;
 
 use crate::bounds::{Boundary, WorldBounds};
 use crate::components::{ActiveWindow, N_MOTORS, SourceField, SourceId};
-use crate::config::{NoiseSettings, Response, SimClock, VehicleKinds, VehicleParams};
+use crate::config::{
+    Integrator, MotorLimits, NoiseDistribution, NoiseSettings, Response, SimClock, TurnLaw,
+    VehicleKinds, VehicleParams,
+};
 use crate::field::{Modality, Motion, Shape};
 use crate::lanes::Real;
 
@@ -23,6 +26,8 @@ pub(crate) enum ResponseModel<F> {
     Sigmoid { threshold: F, neg_slope: F },
     /// `exp(−((s − center) / width)²)`.
     Peaked { center: F, width: F },
+    /// `height` if `s ≥ threshold`, else 0.
+    Step { threshold: F, height: F },
 }
 
 impl<F: Real> ResponseModel<F> {
@@ -38,6 +43,10 @@ impl<F: Real> ResponseModel<F> {
             Response::Peaked { center, width } => ResponseModel::Peaked {
                 center: f(center),
                 width: f(width),
+            },
+            Response::Step { threshold, height } => ResponseModel::Step {
+                threshold: f(threshold),
+                height: f(height),
             },
         }
     }
@@ -62,6 +71,24 @@ pub(crate) fn sigmoid<F: Real>(threshold: F, neg_slope: F, s: F) -> F {
 pub(crate) fn peaked<F: Real>(center: F, width: F, s: F) -> F {
     let z = (s - center) / width;
     F::exp(-(z * z))
+}
+
+/// `height` if `s ≥ threshold`, else 0 (and 0 for a NaN reading).
+#[inline(always)]
+pub(crate) fn step_response<F: Real>(threshold: F, height: F, s: F) -> F {
+    if s >= threshold { height } else { F::ZERO }
+}
+
+/// `v` clamped to `[lo, hi]`; a NaN stays NaN.
+#[inline(always)]
+pub(crate) fn clamp<F: Real>(v: F, lo: F, hi: F) -> F {
+    if v < lo {
+        lo
+    } else if v > hi {
+        hi
+    } else {
+        v
+    }
 }
 
 /// One sensor of a kind: its body-frame position, gain and modality.
@@ -92,6 +119,10 @@ pub(crate) struct KindModel<F> {
     pub(crate) ratio: F,
     pub(crate) position_step: F,
     pub(crate) heading_step: F,
+    /// The motor limits as `(min, max)`, infinite where absent; `None` when there are none.
+    pub(crate) limits: Option<(F, F)>,
+    pub(crate) integrator: Integrator,
+    pub(crate) turn: TurnLaw,
 }
 
 impl<F: Real> KindModel<F> {
@@ -122,6 +153,18 @@ impl<F: Real> KindModel<F> {
             ratio: f(k.wheel_radius / k.body_diameter),
             position_step: f(k.position_step),
             heading_step: f(k.heading_step),
+            limits: match k.motor_limits {
+                MotorLimits {
+                    min: None,
+                    max: None,
+                } => None,
+                MotorLimits { min, max } => Some((
+                    f(min.unwrap_or(f64::NEG_INFINITY)),
+                    f(max.unwrap_or(f64::INFINITY)),
+                )),
+            },
+            integrator: k.integrator,
+            turn: k.turn,
         }
     }
 }
@@ -156,6 +199,8 @@ pub(crate) struct NoiseModel<F> {
     pub(crate) seed: u64,
     pub(crate) sensor: F,
     pub(crate) motor: F,
+    pub(crate) heading: F,
+    pub(crate) uniform: bool,
 }
 
 /// The kinds, the world and the noise in the working precision `F`: derived from
@@ -180,6 +225,8 @@ impl<F: Real> Model<F> {
                 seed: noise.seed,
                 sensor: F::from_f64(noise.sensor),
                 motor: F::from_f64(noise.motor),
+                heading: F::from_f64(noise.heading),
+                uniform: noise.distribution == NoiseDistribution::Uniform,
             },
             carriers: kinds.0.iter().any(|k| k.carries.is_some()),
         }
@@ -286,12 +333,7 @@ pub(crate) fn update_field<F: Real>(
             x: f(t.x),
             y: f(t.y),
             amplitude: f(t.amplitude),
-            shape: match t.shape {
-                Shape::Gaussian { neg_sigma } => Shape::Gaussian {
-                    neg_sigma: f(neg_sigma),
-                },
-                Shape::InverseSquare { core2 } => Shape::InverseSquare { core2: f(core2) },
-            },
+            shape: t.shape.convert::<F>(),
         };
         field.by_modality[modality.index()].push(term);
         field.all.push(term);

@@ -21,6 +21,9 @@ use crate::lanes::Real;
 /// component `k % 2` of pair `k / 2`), the two wheels pair 2.
 pub(crate) const MOTOR_PAIR: u64 = 2;
 
+/// The pair whose first component is the heading's noise.
+pub const HEADING_PAIR: u64 = 3;
+
 /// SplitMix64's finaliser: a bijective mix of 64 bits.
 #[inline(always)]
 pub fn splitmix64(mut z: u64) -> u64 {
@@ -82,6 +85,45 @@ pub fn normal_pair<F: Real>(key: u64, agent: u32, pair: u64) -> (F, F) {
     (widen(a), widen(b))
 }
 
+/// Two independent uniform deviates in [−1, 1) for channel pair `pair` of agent `agent` in
+/// the step whose [`step_key`] is `key`: the word's two 24-bit fields, `(field − 2^23) / 2^23`,
+/// exact in f32 and so the same in both precisions.
+#[inline(always)]
+pub fn uniform_pair<F: Real>(key: u64, agent: u32, pair: u64) -> (F, F) {
+    let (a, b) = uniform(word(key, agent, pair));
+    (widen(a), widen(b))
+}
+
+#[inline(always)]
+fn uniform(bits: u64) -> (f32, f32) {
+    const SCALE: f32 = 1.0 / (1 << 23) as f32;
+    let high = (bits >> 40) as i32;
+    let low = (bits >> 16) as i32 & 0x00ff_ffff;
+    (
+        (high - (1 << 23)) as f32 * SCALE,
+        (low - (1 << 23)) as f32 * SCALE,
+    )
+}
+
+/// [`normal_pairs`], or uniform deviates in [−1, 1) ([`uniform_pair`]) when `uniform`.
+#[inline(always)]
+pub(crate) fn deviate_pairs<const L: usize>(
+    key: u64,
+    agents: &[AgentId; L],
+    pair: u64,
+    uniform_draws: bool,
+    first: &mut [f32; L],
+    second: &mut [f32; L],
+) {
+    if uniform_draws {
+        for i in 0..L {
+            (first[i], second[i]) = uniform(word(key, agents[i].0, pair));
+        }
+    } else {
+        normal_pairs(key, agents, pair, first, second);
+    }
+}
+
 /// A deviate in the working precision.
 #[inline(always)]
 pub(crate) fn widen<F: Real>(v: f32) -> F {
@@ -128,6 +170,29 @@ mod tests {
         // The two deviates of a pair are uncorrelated.
         let cov = xs.chunks(2).map(|p| p[0] * p[1]).sum::<f64>() / (n / 2) as f64;
         (mean, var, kurt, cov)
+    }
+
+    #[test]
+    fn uniform_deviates_cover_minus_one_to_one_evenly() {
+        let n = 200_000;
+        let mut xs = Vec::with_capacity(n);
+        for k in 0..n / 2 {
+            let key = step_key(3, (k / 1000) as u64);
+            let (a, b) = uniform_pair::<f64>(key, (k % 1000) as u32, (k % 4) as u64);
+            assert_eq!((a, b), {
+                let (a32, b32) = uniform_pair::<f32>(key, (k % 1000) as u32, (k % 4) as u64);
+                (f64::from(a32), f64::from(b32))
+            });
+            xs.push(a);
+            xs.push(b);
+        }
+        assert!(xs.iter().all(|x| (-1.0..1.0).contains(x)));
+        let mean = xs.iter().sum::<f64>() / n as f64;
+        let var = xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>() / n as f64;
+        assert!(mean.abs() < 0.01, "mean {mean}");
+        assert!((var - 1.0 / 3.0).abs() < 0.01, "variance {var}");
+        let below_half = xs.iter().filter(|x| x.abs() < 0.5).count() as f64 / n as f64;
+        assert!((below_half - 0.5).abs() < 0.01, "{below_half}");
     }
 
     #[test]

@@ -6,6 +6,7 @@ use bevy_ecs::system::ScheduleSystem;
 
 use crate::components::MAX_SENSORS;
 use crate::config::SimClock;
+use crate::delay::delay_readings;
 use crate::extract::extract_agents;
 use crate::lanes::Real;
 use crate::model::{Model, refresh_model, update_field};
@@ -150,7 +151,9 @@ pub(crate) fn tick_schedule<F: Real>(sensor_counts: &[usize]) -> Schedule {
             schedule.add_systems((
                 (
                     step_vehicles::<F, S>.run_if(phases_fused),
-                    sense_vehicles::<F, S>.run_if(phases_split),
+                    (sense_vehicles::<F, S>, delay_readings::<F, S>)
+                        .chain()
+                        .run_if(phases_split),
                 )
                     .in_set(Core(Sense)),
                 drive_wheels::<F, S>.run_if(phases_split).in_set(Core(Act)),

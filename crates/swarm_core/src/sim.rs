@@ -13,6 +13,7 @@ use crate::components::{
 use crate::config::{
     NoiseSettings, Precision, SimClock, SimConfig, Sources, VehicleKindError, VehicleKinds,
 };
+use crate::delay::{DelayLines, DelayState, any_delay};
 use crate::extract::Extracted;
 use crate::field::{Modality, Motion, Source};
 use crate::lanes::{Real, SimdChoice, SimdPath};
@@ -38,8 +39,9 @@ pub struct AgentState {
 
 /// The whole dynamic state of a simulation's own model as plain data: enough, with its
 /// [`SimConfig`], to continue the run bit for bit. Readings and wheel speeds are not in it:
-/// they are recomputed from the poses at the start of every tick. Components that systems of
-/// your own add are not in it either.
+/// they are recomputed from the poses at the start of every tick, except the past readings of
+/// delayed kinds, which are (`delays`). Components that systems of your own add are not in
+/// it.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct SimState {
     /// Updates completed.
@@ -48,6 +50,10 @@ pub struct SimState {
     pub next_id: u32,
     /// Every living agent, in id order.
     pub agents: Vec<AgentState>,
+    /// The past readings of every vehicle of a kind with a `delay`, in id order; empty when
+    /// no kind delays.
+    #[serde(default)]
+    pub delays: Vec<DelayState>,
 }
 
 impl SimState {
@@ -66,6 +72,7 @@ impl SimState {
             step,
             next_id: agents.len() as u32,
             agents,
+            delays: Vec::new(),
         }
     }
 }
@@ -176,9 +183,14 @@ impl Simulation {
                 return Err(SimBuildError::BadIds { agent: a.id.0 });
             }
         }
-        Simulation::build(config, state.step, state.next_id, agents.len(), |i| {
+        let mut sim = Simulation::build(config, state.step, state.next_id, agents.len(), |i| {
             agents[i]
-        })
+        })?;
+        crate::with_precision!(sim.precision, F => {
+            sim.world
+                .insert_resource(DelayLines::<F>::from_states(&state.delays, state.step));
+        });
+        Ok(sim)
     }
 
     /// [`Simulation::new`] for the `n_agents` agents `agent(0)`, `agent(1)`, …, numbered 0,
@@ -254,7 +266,12 @@ impl Simulation {
         world.insert_resource(Parallelism::Auto);
         world.insert_resource(SimdChoice(SimdPath::detect()));
         world.insert_resource(precision);
-        world.insert_resource(PhaseMode::Fused);
+        // A delay sits between sensing and acting, so the phases run split.
+        world.insert_resource(if any_delay(&config.kinds) {
+            PhaseMode::Split
+        } else {
+            PhaseMode::Fused
+        });
         world.insert_resource(KeepSignals(false));
         world.insert_resource(SourceScratch::default());
         world.insert_resource(Extracted::default());
@@ -262,6 +279,7 @@ impl Simulation {
         crate::with_precision!(precision, F => {
             world.insert_resource(Model::<F>::new(&config.kinds, &config.bounds, &config.noise));
             world.insert_resource(ActiveField::<F>::default());
+            world.insert_resource(DelayLines::<F>::from_states(&[], step));
             spawn_agents::<F>(&mut world, &config.kinds, n_agents, &agent, &per_kind, followers);
         });
         world.insert_resource(config.kinds);
@@ -462,8 +480,9 @@ impl Simulation {
     }
 
     /// What every living agent's sensors read in the current state, in id order: the readings
-    /// the next tick acts on (gains applied and sensor noise added; zero for point agents and
-    /// past a kind's sensor count). Computing them changes nothing the next tick uses.
+    /// the next tick acts on, or for a kind with a `delay` acts on that many ticks later (gains
+    /// applied and sensor noise added; zero for point agents and past a kind's sensor count).
+    /// Computing them changes nothing the next tick uses.
     pub fn readings(&mut self) -> Vec<[f64; MAX_SENSORS]> {
         self.sense.run(&mut self.world);
         let mut found: Vec<(AgentId, [f64; MAX_SENSORS])> = Vec::new();
@@ -503,10 +522,14 @@ impl Simulation {
             .zip(&extracted.poses)
             .map(|((&id, &body), &pose)| AgentState { id, body, pose })
             .collect();
+        let delays = crate::with_precision!(self.precision, F => {
+            self.world.resource::<DelayLines<F>>().states()
+        });
         SimState {
             step: self.step(),
             next_id: self.world.resource::<NextAgentId>().0,
             agents,
+            delays,
         }
     }
 

@@ -3,7 +3,10 @@
 //! Every struct rejects unknown fields. Optional fields may be written without `Some(…)`.
 
 use serde::{Deserialize, Serialize};
-use swarm_core::{Boundary, FieldShape, Modality, MutualMethod, Precision, Response};
+use swarm_core::{
+    Boundary, FieldShape, Integrator, Modality, MutualMethod, NoiseDistribution, Precision,
+    Response, TurnLaw,
+};
 
 /// A scenario file as written.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
@@ -160,7 +163,8 @@ pub struct RawWindow {
 pub struct RawSensor {
     /// Position in the body frame: +x forward, +y left.
     pub position: RawPoint,
-    /// The gain (10, the seed's, by default).
+    /// The gain: required (presets use the seed's 10); `Option` only so that leaving it out
+    /// is reported with the field's path.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain: Option<f64>,
     /// The stimulus it responds to (light by default).
@@ -200,6 +204,30 @@ pub struct RawKind {
     /// Heading change per unit of turning drive (4.0 by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub heading_step: Option<f64>,
+    /// Bounds on each motor's summed drive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub motor_limits: Option<RawMotorLimits>,
+    /// How the pose advances (`TurnThenMove`, the seed's, by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub integrator: Option<Integrator>,
+    /// How the wheels' difference turns the vehicle (`Linear` by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub turn: Option<TurnLaw>,
+    /// The motors act on the readings of this many steps earlier (0 by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub delay: Option<u32>,
+}
+
+/// `kinds[i].motor_limits`: either bound may be left out.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawMotorLimits {
+    /// The least drive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub min: Option<f64>,
+    /// The greatest drive.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub max: Option<f64>,
 }
 
 /// A source a vehicle carries.
@@ -238,6 +266,20 @@ pub struct RawNoise {
     /// Standard deviation added to each wheel speed.
     #[serde(default)]
     pub motor: f64,
+    /// Standard deviation added to each heading change.
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub heading: f64,
+    /// `Gaussian` (the default) or `Uniform`, which draws U(−σ, σ) on every channel.
+    #[serde(default, skip_serializing_if = "is_gaussian")]
+    pub distribution: NoiseDistribution,
+}
+
+fn is_zero(v: &f64) -> bool {
+    *v == 0.0
+}
+
+fn is_gaussian(d: &NoiseDistribution) -> bool {
+    *d == NoiseDistribution::Gaussian
 }
 
 fn one() -> f64 {

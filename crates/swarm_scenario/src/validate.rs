@@ -7,8 +7,8 @@ use rand::{RngExt, SeedableRng};
 use rand_pcg::Pcg64Mcg;
 use swarm_core::{
     AgentBody, AgentState, Connection, Emission, FieldShape, KindIndex, MAX_SENSORS, Motion,
-    MutualSettings, N_MOTORS, NoiseSettings, Pose, Precision, Response, SensorSpec, SimConfig,
-    SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds, splitmix64,
+    MotorLimits, MutualSettings, N_MOTORS, NoiseSettings, Pose, Precision, Response, SensorSpec,
+    SimConfig, SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds, splitmix64,
 };
 
 use crate::error::ScenarioError;
@@ -30,6 +30,9 @@ pub const ESTIMATED_BYTES_PER_VEHICLE: u64 = (std::mem::size_of::<AgentState>()
     + std::mem::size_of::<swarm_core::AgentBody>()
     + 2 * std::mem::size_of::<Pose>()
     + 8) as u64;
+
+/// The longest sensor-to-motor delay, in steps.
+pub const MAX_DELAY: u32 = 1000;
 
 /// Limits a scenario is checked against.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -153,6 +156,7 @@ impl Scenario {
             step: 0,
             next_id: agents.len() as u32,
             agents,
+            delays: Vec::new(),
         }
     }
 }
@@ -381,14 +385,33 @@ fn place_vehicles(
         entries.push(Entry { body, placement });
     }
     if let Some(available) = limits.available_memory {
-        let estimate = n_agents.saturating_mul(ESTIMATED_BYTES_PER_VEHICLE);
+        // A delayed vehicle also keeps `delay` rows of readings, in its line and its snapshot.
+        let history: u64 = entries
+            .iter()
+            .map(|e| match e.body {
+                AgentBody::Vehicle(k) => {
+                    let kind = &kinds[usize::from(k.0)];
+                    let per = u64::from(kind.delay) * kind.sensors.len() as u64 * 16;
+                    let count = match e.placement {
+                        Placement::Single(_) => 1,
+                        Placement::Group { count, .. } => count,
+                    };
+                    count.saturating_mul(if per > 0 { per + 96 } else { 0 })
+                }
+                AgentBody::Gradient(_) => 0,
+            })
+            .fold(0, u64::saturating_add);
+        let estimate = n_agents
+            .saturating_mul(ESTIMATED_BYTES_PER_VEHICLE)
+            .saturating_add(history);
         if estimate > available {
             return Err(ck.err(
                 "vehicles",
                 format!(
-                    "{n_agents} vehicles need an estimated {} ({ESTIMATED_BYTES_PER_VEHICLE} bytes each), \
+                    "{n_agents} vehicles need an estimated {} ({ESTIMATED_BYTES_PER_VEHICLE} bytes each, and {} of delayed readings), \
                      but only {} of memory is available",
                     human_bytes(estimate),
+                    human_bytes(history),
                     human_bytes(available)
                 ),
             ));
@@ -584,7 +607,7 @@ fn check_mutual(
     Ok(mutual)
 }
 
-/// `noise`: non-negative, finite standard deviations.
+/// `noise`: non-negative, finite scales.
 fn check_noise(ck: &Checker<'_>, raw: &RawScenario) -> Result<NoiseSettings, ScenarioError> {
     Ok(match raw.noise {
         Some(n) => {
@@ -599,6 +622,8 @@ fn check_noise(ck: &Checker<'_>, raw: &RawScenario) -> Result<NoiseSettings, Sce
                 seed: raw.seed,
                 sensor: sd("noise.sensor", n.sensor)?,
                 motor: sd("noise.motor", n.motor)?,
+                heading: sd("noise.heading", n.heading)?,
+                distribution: n.distribution,
             }
         }
         None => NoiseSettings {
@@ -674,6 +699,24 @@ fn check_shape(ck: &Checker<'_>, at: &str, shape: FieldShape) -> Result<(), Scen
     match shape {
         FieldShape::Gaussian { sigma } => ck.positive(&format!("{at}.sigma"), sigma).map(|_| ()),
         FieldShape::InverseSquare { core } => ck.positive(&format!("{at}.core"), core).map(|_| ()),
+        FieldShape::Power { core, exponent } => {
+            let core = ck.finite(&format!("{at}.core"), core)?;
+            if core < 1e-30 {
+                return Err(ck.err(
+                    format!("{at}.core"),
+                    format!("must be at least 1e-30, not {core}: with no core the field is infinite at the source, so use a tiny one, such as 1e-12"),
+                ));
+            }
+            let exponent = ck.finite(&format!("{at}.exponent"), exponent)?;
+            if exponent <= 0.0 || exponent > 64.0 {
+                return Err(ck.err(
+                    format!("{at}.exponent"),
+                    format!("must be above 0 and at most 64, not {exponent}"),
+                ));
+            }
+            Ok(())
+        }
+        FieldShape::Lamp { height } => ck.positive(&format!("{at}.height"), height).map(|_| ()),
     }
 }
 
@@ -690,6 +733,10 @@ fn check_response(ck: &Checker<'_>, at: &str, r: Response) -> Result<Response, S
         Response::Peaked { center, width } => {
             ck.finite(&format!("{at}.center"), center)?;
             ck.positive(&format!("{at}.width"), width)?;
+        }
+        Response::Step { threshold, height } => {
+            ck.finite(&format!("{at}.threshold"), threshold)?;
+            ck.finite(&format!("{at}.height"), height)?;
         }
     }
     Ok(r)
@@ -720,7 +767,15 @@ fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams,
         .map(|(i, s)| {
             Ok(SensorSpec {
                 position: ck.point(&format!("{at}.sensors[{i}].position"), s.position)?,
-                gain: ck.finite(&format!("{at}.sensors[{i}].gain"), s.gain.unwrap_or(10.0))?,
+                gain: match s.gain {
+                    Some(gain) => ck.finite(&format!("{at}.sensors[{i}].gain"), gain)?,
+                    None => {
+                        return Err(ck.err(
+                            format!("{at}.sensors[{i}].gain"),
+                            "missing: a sensor of a kind of your own needs its gain (the presets use the seed's 10)",
+                        ));
+                    }
+                },
                 modality: s.modality,
             })
         })
@@ -807,6 +862,37 @@ fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams,
             *slot = ck.positive(&format!("{at}.{name}"), v)?;
         }
     }
+    if let Some(limits) = k.motor_limits {
+        let bound = |name: &str, v: Option<f64>| {
+            v.map(|v| ck.finite(&format!("{at}.motor_limits.{name}"), v))
+                .transpose()
+        };
+        let (min, max) = (bound("min", limits.min)?, bound("max", limits.max)?);
+        match (min, max) {
+            (None, None) => {
+                return Err(ck.err(format!("{at}.motor_limits"), "give min, max or both"));
+            }
+            (Some(lo), Some(hi)) if lo > hi => {
+                return Err(ck.err(
+                    format!("{at}.motor_limits"),
+                    format!("min {lo} is above max {hi}"),
+                ));
+            }
+            _ => {}
+        }
+        params.motor_limits = MotorLimits { min, max };
+    }
+    if let Some(delay) = k.delay {
+        if delay > MAX_DELAY {
+            return Err(ck.err(
+                format!("{at}.delay"),
+                format!("{delay} steps is more than the {MAX_DELAY} a kind may delay its readings"),
+            ));
+        }
+        params.delay = delay;
+    }
+    params.integrator = k.integrator.unwrap_or_default();
+    params.turn = k.turn.unwrap_or_default();
     params.check().map_err(|m| ck.err(at, m.to_string()))?;
     Ok(params)
 }

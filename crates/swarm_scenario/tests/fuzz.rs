@@ -101,6 +101,12 @@ const SPLICES: &[&str] = &[
     "SeedJump",
     "Gaussian(sigma: 0.0)",
     "InverseSquare(core: -1.0)",
+    "Power(core: 0.0, exponent: 2.0)",
+    "Lamp(height: -1.0)",
+    "Step(threshold: 1.0, height: 1e309)",
+    "motor_limits: (min: 2.0, max: 1.0),",
+    "integrator: Arc,",
+    "turn: Atan,",
 ];
 
 #[derive(Clone, Debug)]

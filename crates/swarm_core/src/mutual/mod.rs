@@ -195,7 +195,9 @@ impl MutualField {
         group.count = count;
         let sigma = match group.shape {
             FieldShape::Gaussian { sigma } => sigma,
-            FieldShape::InverseSquare { .. } => {
+            FieldShape::InverseSquare { .. }
+            | FieldShape::Power { .. }
+            | FieldShape::Lamp { .. } => {
                 group.grid = None;
                 return None;
             }

@@ -17,13 +17,15 @@ use crate::bounds::{Boundary, near_image, reflect_coordinate, wrap_coordinate};
 use crate::components::{
     AgentId, Heading, HeadingTrig, N_MOTORS, Position, SensorReadings, WheelSpeeds,
 };
-use crate::field::{Shape, gaussian, inverse_square};
-use crate::lanes::{LANES, Real, sin_cos_lanes};
+use crate::config::{Integrator, TurnLaw};
+use crate::field::{Shape, gaussian, inverse_square, lamp, power};
+use crate::lanes::{LANES, Real, atan, sin_cos_lanes};
 use crate::model::{
-    ActiveField, BoundsModel, KindModel, NoiseModel, ResponseModel, inhibitory, peaked, sigmoid,
+    ActiveField, BoundsModel, KindModel, NoiseModel, ResponseModel, clamp, inhibitory, peaked,
+    sigmoid, step_response,
 };
 use crate::mutual::MutualView;
-use crate::noise::{MOTOR_PAIR, normal_pairs, widen};
+use crate::noise::{HEADING_PAIR, MOTOR_PAIR, deviate_pairs, widen};
 
 /// The world position of body-frame point `(px, py)` of a vehicle at `(x, y)` whose heading
 /// has sine `sin` and cosine `cos`: the seed's affine body transform, in the order `np.dot`
@@ -108,6 +110,16 @@ pub(crate) fn sense<F: Real, const S: usize>(
                         acc[i] += inverse_square(a, core2, d2[i]);
                     }
                 }
+                Shape::Power { core, neg_exponent } => {
+                    for i in 0..LANES {
+                        acc[i] += power(a, core, neg_exponent, d2[i]);
+                    }
+                }
+                Shape::Lamp { height, height2 } => {
+                    for i in 0..LANES {
+                        acc[i] += lamp(a, height, height2, d2[i]);
+                    }
+                }
             }
         }
         if let Some(m) = &cx.mutual {
@@ -122,7 +134,7 @@ pub(crate) fn sense<F: Real, const S: usize>(
         let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
         for pair in 0..S.div_ceil(2) {
             let (first, second) = (2 * pair, 2 * pair + 1);
-            normal_pairs(cx.key, ids, pair as u64, &mut a, &mut z);
+            deviate_pairs(cx.key, ids, pair as u64, cx.noise.uniform, &mut a, &mut z);
             for i in 0..LANES {
                 readings[first][i] += sigma * widen::<F>(a[i]);
             }
@@ -213,15 +225,27 @@ pub(crate) fn act<F: Real, const S: usize>(
                     w[i] += weight * peaked(center, width, s[i]);
                 }
             }
+            ResponseModel::Step { threshold, height } => {
+                for i in 0..LANES {
+                    w[i] += weight * step_response(threshold, height, s[i]);
+                }
+            }
         }
     }
     let sigma = cx.noise.motor;
     if sigma > F::ZERO {
         let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
-        normal_pairs(cx.key, ids, MOTOR_PAIR, &mut a, &mut z);
+        deviate_pairs(cx.key, ids, MOTOR_PAIR, cx.noise.uniform, &mut a, &mut z);
         for i in 0..LANES {
             wheels[0][i] += sigma * widen::<F>(a[i]);
             wheels[1][i] += sigma * widen::<F>(z[i]);
+        }
+    }
+    if let Some((lo, hi)) = kind.limits {
+        for w in &mut wheels {
+            for v in w.iter_mut() {
+                *v = clamp(*v, lo, hi);
+            }
         }
     }
     wheels
@@ -248,10 +272,127 @@ pub(crate) fn load_wheels<F: Real>(wheels: &[WheelSpeeds<F>; LANES]) -> ByChanne
     by_motor
 }
 
-/// Integrate: the seed's Euler step, heading first, then the position along the new
-/// heading, whose sine and cosine are kept for the next step's sensing.
+/// Integrate: the heading change (the kind's [`TurnLaw`], plus heading noise) and the forward
+/// step, combined by
+/// the kind's [`Integrator`]; the new heading's sine and cosine are kept for the next step's
+/// sensing. The default, the seed's Euler step, turns first and then moves along the new
+/// heading.
 #[inline(always)]
 pub(crate) fn integrate<F: Real>(
+    cx: &ActContext<F>,
+    kind: &KindModel<F>,
+    ids: &[AgentId; LANES],
+    wheels: &ByChannel<F, N_MOTORS>,
+    pos: &mut [Position<F>; LANES],
+    heading: &mut [Heading<F>; LANES],
+    trig: &mut [HeadingTrig<F>; LANES],
+) {
+    let sigma = cx.noise.heading;
+    if kind.integrator == Integrator::TurnThenMove
+        && kind.turn == TurnLaw::Linear
+        && sigma <= F::ZERO
+    {
+        seed_step(kind, wheels, pos, heading, trig);
+    } else {
+        general_step(cx, kind, ids, wheels, pos, heading, trig);
+    }
+}
+
+/// [`integrate`] for every rule but the seed's, kept out of line so that the fused kernel of
+/// a seed-like kind stays as small as before the rules existed (inlined, it cost the f32
+/// tick 5 to 8 %); it runs at the baseline vector width, with the same bits.
+#[inline(never)]
+fn general_step<F: Real>(
+    cx: &ActContext<F>,
+    kind: &KindModel<F>,
+    ids: &[AgentId; LANES],
+    wheels: &ByChannel<F, N_MOTORS>,
+    pos: &mut [Position<F>; LANES],
+    heading: &mut [Heading<F>; LANES],
+    trig: &mut [HeadingTrig<F>; LANES],
+) {
+    let [left, right] = wheels;
+    let sigma = cx.noise.heading;
+    let mut forward = [F::ZERO; LANES];
+    let mut turn = [F::ZERO; LANES];
+    for i in 0..LANES {
+        forward[i] = kind.ratio * (right[i] + left[i]);
+        turn[i] = kind.heading_step * (kind.ratio * (right[i] - left[i]));
+    }
+    if kind.turn == TurnLaw::Atan {
+        for t in turn.iter_mut() {
+            *t = atan(*t);
+        }
+    }
+    if sigma > F::ZERO {
+        let (mut a, mut z) = ([0f32; LANES], [0f32; LANES]);
+        deviate_pairs(cx.key, ids, HEADING_PAIR, cx.noise.uniform, &mut a, &mut z);
+        for i in 0..LANES {
+            turn[i] += sigma * widen::<F>(a[i]);
+        }
+    }
+    let mut h = [F::ZERO; LANES];
+    for i in 0..LANES {
+        h[i] = heading[i].0 + turn[i];
+    }
+    match kind.integrator {
+        Integrator::TurnThenMove => {}
+        Integrator::MoveThenTurn => {
+            // Along the old heading, whose sine and cosine the last step kept.
+            for i in 0..LANES {
+                pos[i].x += kind.position_step * forward[i] * trig[i].cos;
+                pos[i].y += kind.position_step * forward[i] * trig[i].sin;
+            }
+        }
+        Integrator::Arc => {
+            // The chord of the arc: length 2 (s/θ) sin(θ/2) = s · sinc(θ/2), at the heading
+            // halfway through the turn θ.
+            let half = F::from_f64(0.5);
+            let (mut mid, mut half_turn) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+            for i in 0..LANES {
+                half_turn[i] = half * turn[i];
+                mid[i] = heading[i].0 + half_turn[i];
+            }
+            let (mut s_half, mut c_half) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+            sin_cos_lanes(&half_turn, &mut s_half, &mut c_half);
+            let (mut s_mid, mut c_mid) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+            sin_cos_lanes(&mid, &mut s_mid, &mut c_mid);
+            for i in 0..LANES {
+                let sinc = if half_turn[i] == F::ZERO {
+                    F::ONE
+                } else {
+                    s_half[i] / half_turn[i]
+                };
+                let chord = kind.position_step * forward[i] * sinc;
+                pos[i].x += chord * c_mid[i];
+                pos[i].y += chord * s_mid[i];
+            }
+        }
+    }
+    for i in 0..LANES {
+        heading[i].0 = h[i];
+    }
+    let (mut sin, mut cos) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+    sin_cos_lanes(&h, &mut sin, &mut cos);
+    for i in 0..LANES {
+        trig[i] = HeadingTrig {
+            sin: sin[i],
+            cos: cos[i],
+        };
+    }
+    if kind.integrator == Integrator::TurnThenMove {
+        for i in 0..LANES {
+            pos[i].x += kind.position_step * forward[i] * cos[i];
+            pos[i].y += kind.position_step * forward[i] * sin[i];
+        }
+    }
+}
+
+/// The seed's step in one pass: turn, then move along the new heading; the same operations
+/// as [`integrate`]'s general path with `TurnThenMove`, `Linear` and no heading noise, fused
+/// into two loops.
+#[inline(always)]
+fn seed_step<F: Real>(
     kind: &KindModel<F>,
     wheels: &ByChannel<F, N_MOTORS>,
     pos: &mut [Position<F>; LANES],

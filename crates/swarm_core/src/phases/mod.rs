@@ -360,7 +360,7 @@ fn fused<F: Real, const S: usize>(
                 kernels::store_readings(&by_sensor, readings);
                 kernels::store_wheels(&by_motor, wheels);
             }
-            kernels::integrate(kind, &by_motor, pos, heading, trig);
+            kernels::integrate(act, kind, ids, &by_motor, pos, heading, trig);
             kernels::boundary(&model.bounds, pos, heading, trig);
         });
     }
@@ -454,6 +454,7 @@ fn drive_slices<F: Real, const S: usize>(
 pub(crate) fn integrate_vehicles<F: Real>(
     tick: Tick<F>,
     mut query: Query<(
+        &AgentId,
         &KindIndex,
         &WheelSpeeds<F>,
         &mut Position<F>,
@@ -461,19 +462,24 @@ pub(crate) fn integrate_vehicles<F: Real>(
         &mut HeadingTrig<F>,
     )>,
 ) {
-    let (model, path) = (&*tick.model, tick.path());
+    let (model, path, act) = (&*tick.model, tick.path(), tick.act());
     for_each_table!(
         query,
         |rows| tick.parallel(rows),
-        (kinds: ref, wheels: ref, pos: mut, heading: mut, trig: mut) => {
-            dispatch!(path, || integrate_slices::<F>(model, kinds, wheels, pos, heading, trig))
+        (ids: ref, kinds: ref, wheels: ref, pos: mut, heading: mut, trig: mut) => {
+            dispatch!(path, || integrate_slices::<F>(
+                model, &act, ids, kinds, wheels, pos, heading, trig
+            ))
         }
     );
 }
 
 #[inline(always)]
+#[expect(clippy::too_many_arguments, reason = "one argument per column")]
 fn integrate_slices<F: Real>(
     model: &Model<F>,
+    act: &ActContext<F>,
+    ids: &[AgentId],
     kinds: &[KindIndex],
     wheels: &[WheelSpeeds<F>],
     pos: &mut [Position<F>],
@@ -482,9 +488,9 @@ fn integrate_slices<F: Real>(
 ) {
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
-        for_chunks!(range; wheels: ref, pos: mut, heading: mut, trig: mut; |_live| {
+        for_chunks!(range; ids: ref, wheels: ref, pos: mut, heading: mut, trig: mut; |_live| {
             let by_motor = kernels::load_wheels(wheels);
-            kernels::integrate(kind, &by_motor, pos, heading, trig);
+            kernels::integrate(act, kind, ids, &by_motor, pos, heading, trig);
         });
     }
 }
