@@ -12,6 +12,7 @@ mod fuzz_cli;
 mod hostile;
 mod mutual;
 mod oracle;
+mod ports;
 mod precision;
 mod render;
 mod resume;
