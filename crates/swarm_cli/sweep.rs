@@ -511,7 +511,7 @@ pub fn collect(opts: &CollectOptions, verbosity: Verbosity) -> Result<ExitCode> 
             ranges(&missing)
         );
     }
-    let metrics = every_run_metrics(opts, &index)?;
+    let metrics = every_run_metrics(opts, &sweep_dir, &index)?;
     let csv_path = opts
         .output
         .clone()
@@ -584,7 +584,11 @@ fn run_metrics(run: &RunDir, near: f64) -> Result<Metrics> {
 }
 
 /// Every run's metrics, in index order, read on a pool of `--threads`.
-fn every_run_metrics(opts: &CollectOptions, index: &SweepIndex) -> Result<Vec<Metrics>> {
+fn every_run_metrics(
+    opts: &CollectOptions,
+    sweep_dir: &SweepDir,
+    index: &SweepIndex,
+) -> Result<Vec<Metrics>> {
     let threads = opts.threads.map_or_else(
         || std::thread::available_parallelism().map_or(1, |n| n.get()),
         usize::from,
@@ -599,7 +603,7 @@ fn every_run_metrics(opts: &CollectOptions, index: &SweepIndex) -> Result<Vec<Me
             .runs
             .par_iter()
             .map(|r| {
-                run_metrics(&SweepDir::new(&opts.dir).run(r), opts.near)
+                run_metrics(&sweep_dir.run(r), opts.near)
                     .with_context(|| format!("run {}", r.run.index))
             })
             .collect()
