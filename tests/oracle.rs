@@ -5,9 +5,9 @@
 
 use glam::DVec2;
 use swarm_core::{
-    AgentBody, AgentState, Boundary, DelayState, FieldShape, HEADING_PAIR, Integrator, MAX_SENSORS,
-    NoiseDistribution, Pose, Response, SimConfig, SimState, TurnLaw, WorldBounds, normal_pair,
-    step_key, uniform_pair,
+    AgentBody, AgentState, Boundary, Controller, DelayState, FieldShape, HEADING_PAIR, Integrator,
+    MAX_SENSORS, NoiseDistribution, Pose, Response, SimConfig, SimState, TurnLaw, WorldBounds,
+    normal_pair, step_key, uniform_pair,
 };
 
 /// The field of one source of `shape` and `amplitude` at squared distance `d2`.
@@ -204,6 +204,10 @@ pub fn step(config: &SimConfig, state: &SimState) -> SimState {
                         *w = w
                             .max(limits.min.unwrap_or(f64::NEG_INFINITY))
                             .min(limits.max.unwrap_or(f64::INFINITY));
+                    }
+                    if kind.controller == Controller::External {
+                        // Nothing sets the drives in a run from a file.
+                        wheels = [0.0; 2];
                     }
                     let ratio = kind.wheel_radius / kind.body_diameter;
                     let mut turn = kind.heading_step * ratio * (wheels[1] - wheels[0]);

@@ -8,6 +8,7 @@ mod behaviour;
 mod cli;
 mod engine;
 mod extend;
+mod external;
 mod fuzz_cli;
 mod hostile;
 mod mutual;

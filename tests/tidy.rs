@@ -101,6 +101,7 @@ fn no_crate_has_an_import_circle() {
         "crates/swarm_scenario/src",
         "crates/swarm_render/src",
         "crates/swarm_study/src",
+        "crates/swarm_py/src",
     ];
     let mut circles = Vec::new();
     for dir in crates {

@@ -89,6 +89,16 @@ fn rlimit_headroom() -> Option<u64> {
     .min()
 }
 
+/// The limits `swarm run` checks a scenario against: at most `max_vehicles` vehicles, and
+/// what this process may still allocate (the system's available memory, its cgroup's
+/// headroom and its rlimits).
+pub fn run_limits(max_vehicles: u64) -> Limits {
+    Limits {
+        max_vehicles,
+        available_memory: available_memory(),
+    }
+}
+
 /// Parses the `--set` flags.
 pub fn parse_overrides(specs: &[String]) -> Result<Vec<Override>> {
     specs
@@ -103,9 +113,9 @@ pub fn load_scenario(
     overrides: &[Override],
     max_vehicles: u64,
 ) -> Result<(Vec<u8>, Scenario)> {
-    let limits = Limits {
-        max_vehicles,
-        available_memory: available_memory(),
-    };
-    Ok(swarm_scenario::load(path, overrides, limits)?)
+    Ok(swarm_scenario::load(
+        path,
+        overrides,
+        run_limits(max_vehicles),
+    )?)
 }

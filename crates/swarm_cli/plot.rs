@@ -16,7 +16,9 @@ use crate::load::load_scenario;
 /// Reads a run's trajectory, CSV or NPY, into per-agent paths.
 fn read_paths(run_dir: &RunDir, n_agents: usize) -> Result<Vec<Vec<(u64, DVec2)>>> {
     let mut paths = vec![Vec::new(); n_agents];
-    read_trajectory(run_dir, n_agents, |step, id, p| paths[id].push((step, p)))?;
+    read_trajectory(run_dir, n_agents, |r| {
+        paths[r.id].push((r.step, r.position))
+    })?;
     Ok(paths)
 }
 

@@ -7,19 +7,39 @@ use anyhow::{Context, Result};
 use signal_hook::consts::{SIGINT, SIGTERM};
 
 /// Which signal arrived, if any; the run loop checks it after every step.
+///
+/// The handlers are removed when the last clone is dropped, so that a process which runs
+/// commands as a library (the Python package) gets its own handling of the signals back; the
+/// handlers chain to the ones they found, so that process also sees the signal.
 #[derive(Clone)]
-pub struct StopSignal(Arc<AtomicUsize>);
+pub struct StopSignal(
+    Arc<AtomicUsize>,
+    #[expect(dead_code, reason = "held for its drop")] Arc<Handlers>,
+);
+
+/// The registered handlers, unregistered on drop.
+struct Handlers(Vec<signal_hook::SigId>);
+
+impl Drop for Handlers {
+    fn drop(&mut self) {
+        for id in self.0.drain(..) {
+            signal_hook::low_level::unregister(id);
+        }
+    }
+}
 
 impl StopSignal {
     /// Installs handlers for SIGINT and SIGTERM. A second signal of the same kind while the
     /// first is being handled is not special: the run still stops at the end of its step.
     pub fn install() -> Result<Self> {
         let flag = Arc::new(AtomicUsize::new(0));
+        let mut handlers = Handlers(Vec::new());
         for signal in [SIGINT, SIGTERM] {
-            signal_hook::flag::register_usize(signal, Arc::clone(&flag), signal as usize)
+            let id = signal_hook::flag::register_usize(signal, Arc::clone(&flag), signal as usize)
                 .context("cannot install the signal handler")?;
+            handlers.0.push(id);
         }
-        Ok(StopSignal(flag))
+        Ok(StopSignal(flag, Arc::new(handlers)))
     }
 
     /// The signal received so far, if any.

@@ -199,6 +199,23 @@ pub struct VehicleParams {
     /// The motors act on the readings of this many steps earlier (zeros before the first).
     #[serde(default)]
     pub delay: u32,
+    /// Where the wheel drives come from: the wiring, or outside the simulation.
+    #[serde(default)]
+    pub controller: Controller,
+}
+
+/// Where a kind's wheel drives come from.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
+pub enum Controller {
+    /// The kind's wiring: readings through the connections and responses, plus the bias and
+    /// motor noise, within the motor limits (the default).
+    #[default]
+    Wiring,
+    /// A controller outside the simulation: each vehicle's [`crate::WheelSpeeds`] are the
+    /// drives last given to [`crate::Simulation::set_drives`] (zero until then), used as they
+    /// are. The wiring, bias, motor noise and motor limits are skipped; sensing, the
+    /// integrator, the turn law and heading noise are not.
+    External,
 }
 
 impl VehicleParams {
@@ -227,6 +244,7 @@ impl VehicleParams {
             integrator: Integrator::TurnThenMove,
             turn: TurnLaw::Linear,
             delay: 0,
+            controller: Controller::Wiring,
         }
     }
 

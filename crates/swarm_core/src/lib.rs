@@ -94,9 +94,9 @@ pub use components::{
 };
 pub use components::{AgentBody, NextAgentId};
 pub use config::{
-    Connection, Emission, Integrator, MotorLimits, MutualMethod, MutualSettings, NoiseDistribution,
-    NoiseSettings, Precision, Response, SensorSpec, SimClock, SimConfig, Sources, TurnLaw,
-    VehicleKindError, VehicleKinds, VehicleParams,
+    Connection, Controller, Emission, Integrator, MotorLimits, MutualMethod, MutualSettings,
+    NoiseDistribution, NoiseSettings, Precision, Response, SensorSpec, SimClock, SimConfig,
+    Sources, TurnLaw, VehicleKindError, VehicleKinds, VehicleParams,
 };
 pub use delay::{DelayLines, DelayState};
 pub use extract::Extracted;
@@ -108,7 +108,7 @@ pub use noise::{HEADING_PAIR, normal_pair, splitmix64, step_key, uniform_pair};
 pub use parallel::{MUTUAL_PARALLEL_THRESHOLD, PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
 pub use phases::{KeepSignals, PhaseMode};
 pub use schedule::{ExtractSchedule, SimSystems, TickSchedule};
-pub use sim::{AgentState, SimBuildError, SimState, Simulation, SpawnAgent};
+pub use sim::{AgentState, Columns, DriveError, SimBuildError, SimState, Simulation, SpawnAgent};
 
 /// The world position of the body-frame point `body` of a vehicle at `pose` whose heading has
 /// sine and cosine `(sin, cos)`: the seed's body transform, by the engine's own arithmetic (for

@@ -123,6 +123,9 @@ pub(crate) struct KindModel<F> {
     pub(crate) limits: Option<(F, F)>,
     pub(crate) integrator: Integrator,
     pub(crate) turn: TurnLaw,
+    /// Whether the wheels are driven from outside ([`crate::Controller::External`]): act is
+    /// skipped and the stored [`crate::WheelSpeeds`] drive the vehicle.
+    pub(crate) external: bool,
 }
 
 impl<F: Real> KindModel<F> {
@@ -165,6 +168,7 @@ impl<F: Real> KindModel<F> {
             },
             integrator: k.integrator,
             turn: k.turn,
+            external: k.controller == crate::Controller::External,
         }
     }
 }

@@ -8,10 +8,12 @@ use serde::{Deserialize, Serialize};
 use crate::bounds::WorldBounds;
 use crate::components::{
     ActiveWindow, AgentBody, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex,
-    MAX_SENSORS, NextAgentId, Pose, Position, SensorReadings, SourceField, SourceId, WheelSpeeds,
+    MAX_SENSORS, N_MOTORS, NextAgentId, Pose, Position, SensorReadings, SourceField, SourceId,
+    WheelSpeeds,
 };
 use crate::config::{
-    NoiseSettings, Precision, SimClock, SimConfig, Sources, VehicleKindError, VehicleKinds,
+    Controller, NoiseSettings, Precision, SimClock, SimConfig, Sources, VehicleKindError,
+    VehicleKinds,
 };
 use crate::delay::{DelayLines, DelayState, any_delay};
 use crate::extract::Extracted;
@@ -122,6 +124,55 @@ impl std::fmt::Display for SimBuildError {
 }
 
 impl std::error::Error for SimBuildError {}
+
+/// The state as columns, from [`Simulation::columns`]: row `i` is the `i`-th living agent in
+/// id order.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Columns<F> {
+    /// Its id.
+    pub id: Vec<u32>,
+    /// Its kind's index in [`VehicleKinds`], or −1 for a point agent.
+    pub kind: Vec<i32>,
+    /// Its x coordinate.
+    pub x: Vec<F>,
+    /// Its y coordinate.
+    pub y: Vec<F>,
+    /// Its heading in radians (0 for a point agent).
+    pub theta: Vec<F>,
+}
+
+/// Why [`Simulation::set_drives`] refused its drives.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum DriveError {
+    /// There must be one row per living agent.
+    Rows {
+        /// The living agents.
+        expected: usize,
+        /// The rows given.
+        got: usize,
+    },
+    /// A drive is NaN or infinite.
+    NotFinite {
+        /// Its row.
+        row: usize,
+    },
+}
+
+impl std::fmt::Display for DriveError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            DriveError::Rows { expected, got } => write!(
+                f,
+                "expected one drive per agent, {expected} rows of (left, right), got {got}"
+            ),
+            DriveError::NotFinite { row } => {
+                write!(f, "the drive of row {row} is not finite")
+            }
+        }
+    }
+}
+
+impl std::error::Error for DriveError {}
 
 /// A running simulation: a bevy [`World`] in which every vehicle, point agent and source is an
 /// entity, and the schedules that step and extract it.
@@ -485,31 +536,261 @@ impl Simulation {
     /// Computing them changes nothing the next tick uses.
     pub fn readings(&mut self) -> Vec<[f64; MAX_SENSORS]> {
         self.sense.run(&mut self.world);
-        let mut found: Vec<(AgentId, [f64; MAX_SENSORS])> = Vec::new();
+        // Each row goes to the slot of its id, as the extract places poses.
+        let slots = self.world.resource::<NextAgentId>().0 as usize;
+        let mut rows = vec![[0.0; MAX_SENSORS]; slots];
+        let mut present = vec![false; slots];
         crate::with_precision!(self.precision, F => {
             for &count in &self.sensor_counts {
                 with_sensor_count!(count, S => {
                     let mut query = self.world.query::<(&AgentId, &SensorReadings<F, S>)>();
-                    found.extend(query.iter(&self.world).map(|(id, r)| {
-                        let mut row = [0.0; MAX_SENSORS];
+                    for (id, r) in query.iter(&self.world) {
+                        let row = &mut rows[id.0 as usize];
                         for (slot, v) in row.iter_mut().zip(r.0) {
                             *slot = v.to_f64();
                         }
-                        (*id, row)
-                    }));
+                        present[id.0 as usize] = true;
+                    }
                 });
             }
         });
         let mut followers = self
             .world
             .query_filtered::<&AgentId, With<GradientFollower>>();
-        found.extend(
-            followers
-                .iter(&self.world)
-                .map(|id| (*id, [0.0; MAX_SENSORS])),
+        for id in followers.iter(&self.world) {
+            present[id.0 as usize] = true;
+        }
+        if present.iter().all(|&p| p) {
+            return rows;
+        }
+        rows.into_iter()
+            .zip(present)
+            .filter(|(_, p)| *p)
+            .map(|(r, _)| r)
+            .collect()
+    }
+
+    /// Moves the living agents named in `poses` to new poses between ticks, as if they had
+    /// been spawned there (the heading's sine and cosine by the integration's own function,
+    /// so the result does not depend on how they got there); returns how many it reached.
+    /// The clock, the other agents, the drives and the delay lines stay as they are.
+    pub fn set_poses(&mut self, poses: &[(AgentId, Pose)]) -> usize {
+        let slots = self.world.resource::<NextAgentId>().0 as usize;
+        let mut wanted: Vec<Option<Pose>> = vec![None; slots];
+        for (id, pose) in poses {
+            if let Some(slot) = wanted.get_mut(id.0 as usize) {
+                *slot = Some(*pose);
+            }
+        }
+        let mut reached = 0;
+        crate::with_precision!(self.precision, F => {
+            let mut query = self.world.query::<(
+                &AgentId,
+                &mut Position<F>,
+                Option<(&mut Heading<F>, &mut HeadingTrig<F>)>,
+            )>();
+            for (id, mut p, turning) in query.iter_mut(&mut self.world) {
+                let Some(pose) = wanted[id.0 as usize] else {
+                    continue;
+                };
+                *p = position::<F>(pose);
+                if let Some((mut h, mut t)) = turning {
+                    let heading = F::from_f64(pose.heading);
+                    h.0 = heading;
+                    *t = HeadingTrig::of(heading);
+                }
+                reached += 1;
+            }
+        });
+        reached
+    }
+
+    /// Every living agent's id, kind, position and heading, in id order, as columns in the
+    /// working precision `F`: the cheapest copy of the state (no `f64` round trip, no
+    /// bodies), for handing to array libraries. `None` when `F` is not
+    /// [`Simulation::precision`].
+    pub fn columns<F: Real>(&mut self) -> Option<Columns<F>> {
+        if F::NAME != self.precision.name() {
+            return None;
+        }
+        let slots = self.world.resource::<NextAgentId>().0 as usize;
+        let mut out = Columns {
+            id: vec![0; slots],
+            kind: vec![0; slots],
+            x: vec![F::ZERO; slots],
+            y: vec![F::ZERO; slots],
+            theta: vec![F::ZERO; slots],
+        };
+        let present = self.fill_slots(
+            &mut out.id,
+            &mut out.kind,
+            &mut out.x,
+            &mut out.y,
+            &mut out.theta,
         );
+        if present.iter().all(|&p| p) {
+            return Some(out);
+        }
+        fn keep<T>(v: Vec<T>, present: &[bool]) -> Vec<T> {
+            v.into_iter()
+                .zip(present)
+                .filter(|(_, p)| **p)
+                .map(|(v, _)| v)
+                .collect()
+        }
+        Some(Columns {
+            id: keep(out.id, &present),
+            kind: keep(out.kind, &present),
+            x: keep(out.x, &present),
+            y: keep(out.y, &present),
+            theta: keep(out.theta, &present),
+        })
+    }
+
+    /// [`Simulation::columns`] into slices of one row per living agent, reusing their
+    /// memory; `false` (and nothing written) when a slice's length is not the number of
+    /// living agents or `F` is not the working precision.
+    pub fn columns_into<F: Real>(
+        &mut self,
+        id: &mut [u32],
+        kind: &mut [i32],
+        x: &mut [F],
+        y: &mut [F],
+        theta: &mut [F],
+    ) -> bool {
+        let n = self.n_agents();
+        if F::NAME != self.precision.name()
+            || [id.len(), kind.len(), x.len(), y.len(), theta.len()] != [n; 5]
+        {
+            return false;
+        }
+        let slots = self.world.resource::<NextAgentId>().0 as usize;
+        if slots == n {
+            // Every id below `next_id` is alive, so each row is the slot of its id.
+            self.fill_slots(id, kind, x, y, theta);
+            return true;
+        }
+        let Some(c) = self.columns::<F>() else {
+            return false;
+        };
+        id.copy_from_slice(&c.id);
+        kind.copy_from_slice(&c.kind);
+        x.copy_from_slice(&c.x);
+        y.copy_from_slice(&c.y);
+        theta.copy_from_slice(&c.theta);
+        true
+    }
+
+    /// Writes every living agent's columns to the slot of its id (slices of
+    /// [`NextAgentId`] rows); returns which slots hold an agent.
+    fn fill_slots<F: Real>(
+        &mut self,
+        id: &mut [u32],
+        kind: &mut [i32],
+        x: &mut [F],
+        y: &mut [F],
+        theta: &mut [F],
+    ) -> Vec<bool> {
+        let mut present = vec![false; id.len()];
+        let mut vehicles = self
+            .world
+            .query::<(&AgentId, &KindIndex, &Position<F>, &Heading<F>)>();
+        for (a, k, p, h) in vehicles.iter(&self.world) {
+            let slot = a.0 as usize;
+            id[slot] = a.0;
+            kind[slot] = i32::from(k.0);
+            x[slot] = p.x;
+            y[slot] = p.y;
+            theta[slot] = h.0;
+            present[slot] = true;
+        }
+        let mut followers = self
+            .world
+            .query_filtered::<(&AgentId, &Position<F>), With<GradientFollower>>();
+        for (a, p) in followers.iter(&self.world) {
+            let slot = a.0 as usize;
+            id[slot] = a.0;
+            kind[slot] = -1;
+            x[slot] = p.x;
+            y[slot] = p.y;
+            theta[slot] = F::ZERO;
+            present[slot] = true;
+        }
+        present
+    }
+
+    /// Every living agent's wheel drives of the last tick, in id order: what the motors
+    /// got (zero for point agents). The fused phases store them only when something can read
+    /// them, so call [`Simulation::keep_signals`] before ticking, or they read zero.
+    pub fn drives(&mut self) -> Vec<[f64; N_MOTORS]> {
+        let mut found: Vec<(AgentId, [f64; N_MOTORS])> = Vec::new();
+        crate::with_precision!(self.precision, F => {
+            let mut query = self.world.query::<(&AgentId, &WheelSpeeds<F>)>();
+            found.extend(query.iter(&self.world).map(|(id, w)| (*id, w.0.map(F::to_f64))));
+        });
+        let mut followers = self
+            .world
+            .query_filtered::<&AgentId, With<GradientFollower>>();
+        found.extend(followers.iter(&self.world).map(|id| (*id, [0.0; N_MOTORS])));
         found.sort_unstable_by_key(|(id, _)| *id);
-        found.into_iter().map(|(_, r)| r).collect()
+        found.into_iter().map(|(_, d)| d).collect()
+    }
+
+    /// Sets the wheel drives of the vehicles whose kind is [`Controller::External`], from
+    /// `drives`, one row per living agent in id order (the order of
+    /// [`Simulation::extract`]); the rows of other agents are not used. The drives hold until
+    /// they are set again. Returns how many vehicles took a drive.
+    pub fn set_drives(&mut self, drives: &[[f64; N_MOTORS]]) -> Result<usize, DriveError> {
+        let mut ids: Vec<AgentId> = self
+            .world
+            .query::<&AgentId>()
+            .iter(&self.world)
+            .copied()
+            .collect();
+        if drives.len() != ids.len() {
+            return Err(DriveError::Rows {
+                expected: ids.len(),
+                got: drives.len(),
+            });
+        }
+        if let Some(row) = drives.iter().position(|d| !d.iter().all(|v| v.is_finite())) {
+            return Err(DriveError::NotFinite { row });
+        }
+        ids.sort_unstable();
+        // Ids are unique, so they are exactly 0..n when the largest is n - 1.
+        let dense = ids
+            .last()
+            .is_none_or(|last| last.0 as usize + 1 == ids.len());
+        let external: Vec<bool> = self
+            .world
+            .resource::<VehicleKinds>()
+            .0
+            .iter()
+            .map(|k| k.controller == Controller::External)
+            .collect();
+        if !external.contains(&true) {
+            return Ok(0);
+        }
+        let mut reached = 0;
+        crate::with_precision!(self.precision, F => {
+            let mut query = self.world.query::<(&AgentId, &KindIndex, &mut WheelSpeeds<F>)>();
+            for (id, kind, mut wheels) in query.iter_mut(&mut self.world) {
+                if !external.get(kind.0 as usize).copied().unwrap_or(false) {
+                    continue;
+                }
+                let row = if dense {
+                    id.0 as usize
+                } else {
+                    match ids.binary_search(id) {
+                        Ok(row) => row,
+                        Err(_) => continue,
+                    }
+                };
+                wheels.0 = drives[row].map(F::from_f64);
+                reached += 1;
+            }
+        });
+        Ok(reached)
     }
 
     /// The whole dynamic state, as plain data.

@@ -4,8 +4,8 @@
 
 use serde::{Deserialize, Serialize};
 use swarm_core::{
-    Boundary, FieldShape, Integrator, Modality, MutualMethod, NoiseDistribution, Precision,
-    Response, TurnLaw,
+    Boundary, Controller, FieldShape, Integrator, Modality, MutualMethod, NoiseDistribution,
+    Precision, Response, TurnLaw,
 };
 
 /// A scenario file as written.
@@ -216,6 +216,10 @@ pub struct RawKind {
     /// The motors act on the readings of this many steps earlier (0 by default).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub delay: Option<u32>,
+    /// `Wiring` (the default) or `External`: the wheel drives are set from outside, between
+    /// steps (from Python, say), and the wiring is skipped.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<Controller>,
 }
 
 /// `kinds[i].motor_limits`: either bound may be left out.
@@ -311,6 +315,10 @@ pub struct RawVehicles {
     /// A source these vehicles carry, which the other vehicles sense.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub carries: Option<RawEmission>,
+    /// Where these vehicles' wheel drives come from; their kind's by default. `External`
+    /// skips the wiring and takes drives set from outside, between steps.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub controller: Option<Controller>,
 }
 
 /// An axis-aligned rectangle.

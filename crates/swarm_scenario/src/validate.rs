@@ -93,6 +93,15 @@ impl Scenario {
         self.raw.seed
     }
 
+    /// The same scenario under another seed: what `--set seed=…` gives, without checking it
+    /// again (nothing the seed changes can fail a check).
+    pub fn with_seed(&self, seed: u64) -> Scenario {
+        let mut scenario = self.clone();
+        scenario.raw.seed = seed;
+        scenario.config.noise.seed = seed;
+        scenario
+    }
+
     /// The render settings the scenario carries.
     pub fn render(&self) -> RawRender {
         self.raw.render.unwrap_or_default()
@@ -454,7 +463,11 @@ fn vehicle_body(
                     sensor.gain = gain;
                 }
             }
-            // Entries with the same kind and gain share one entry of the kind table.
+            if let Some(controller) = v.controller {
+                params.controller = controller;
+            }
+            // Entries with the same kind, gain and controller share one entry of the kind
+            // table.
             let idx = match kinds.iter().position(|k| *k == params) {
                 Some(idx) => idx,
                 None => {
@@ -475,6 +488,12 @@ fn vehicle_body(
                 return Err(ck.err(
                     format!("{at}.gain"),
                     "a point agent (kind \"gradient\") has no sensors, so no gain",
+                ));
+            }
+            if v.controller.is_some() {
+                return Err(ck.err(
+                    format!("{at}.controller"),
+                    "a point agent (kind \"gradient\") climbs the field and has no wheels to drive",
                 ));
             }
             AgentBody::Gradient(follower)
@@ -893,6 +912,7 @@ fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams,
     }
     params.integrator = k.integrator.unwrap_or_default();
     params.turn = k.turn.unwrap_or_default();
+    params.controller = k.controller.unwrap_or_default();
     params.check().map_err(|m| ck.err(at, m.to_string()))?;
     Ok(params)
 }

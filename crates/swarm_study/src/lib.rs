@@ -31,5 +31,6 @@ pub use run_dir::{
 pub use summary::{Metric, Metrics, summary_csv};
 pub use sweep::{IndexedRun, SweepDir, SweepIndex, ranges};
 pub use trajectory::{
-    TrajectoryWriter, npy_header, read_trajectory, read_trajectory_csv, read_trajectory_npy,
+    TrajectoryRow, TrajectoryWriter, npy_header, read_trajectory, read_trajectory_csv,
+    read_trajectory_npy,
 };

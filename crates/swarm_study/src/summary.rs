@@ -101,7 +101,8 @@ impl Metrics {
         let (mut dist_sum, mut dist_n, mut near_n) = (0.0, 0u64, 0u64);
         let (mut speed_sum, mut speed_n) = (0.0, 0u64);
         let size = bounds.size();
-        read_trajectory(run, n, |step, id, p| {
+        read_trajectory(run, n, |row| {
+            let (step, id, p) = (row.step, row.id, row.position);
             let d = swarm_core::nearest_source_distance(sources, &bounds, step, p);
             dist_sum += d;
             dist_n += 1;

@@ -210,13 +210,26 @@ impl Write for Hashed {
     }
 }
 
-/// Reads the trajectory of the run in `dir`, CSV or NPY, and hands each row's step, id and
-/// position to `row` in file order, without holding the file in memory. Every error names
-/// the file and the row; ids must be below `n_agents`.
+/// One row of a trajectory: an agent's pose after a step.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct TrajectoryRow {
+    /// Steps completed.
+    pub step: u64,
+    /// The agent's id.
+    pub id: usize,
+    /// Where it is.
+    pub position: glam::DVec2,
+    /// Its heading in radians (0 for point agents).
+    pub theta: f64,
+}
+
+/// Reads the trajectory of the run in `dir`, CSV or NPY, and hands each row to `row` in file
+/// order, without holding the file in memory. Every error names the file and the row; ids
+/// must be below `n_agents`.
 pub fn read_trajectory(
     dir: &RunDir,
     n_agents: usize,
-    row: impl FnMut(u64, usize, glam::DVec2),
+    row: impl FnMut(TrajectoryRow),
 ) -> Result<()> {
     let Some(path) = dir.trajectory_file() else {
         return Err(Error::Other(format!(
@@ -248,7 +261,7 @@ fn check_id(path: &Path, at: String, id: usize, n_agents: usize) -> Result<()> {
 pub fn read_trajectory_csv(
     path: &Path,
     n_agents: usize,
-    mut row: impl FnMut(u64, usize, glam::DVec2),
+    mut row: impl FnMut(TrajectoryRow),
 ) -> Result<()> {
     let file = open_regular(path, u64::MAX)?;
     let mut lines = std::io::BufReader::with_capacity(1 << 20, file).lines();
@@ -288,8 +301,14 @@ pub fn read_trajectory_csv(
         let id: usize = next()?.parse().map_err(|_| bad())?;
         let x: f64 = next()?.parse().map_err(|_| bad())?;
         let y: f64 = next()?.parse().map_err(|_| bad())?;
+        let theta: f64 = next()?.parse().map_err(|_| bad())?;
         check_id(path, at, id, n_agents)?;
-        row(step, id, glam::DVec2::new(x, y));
+        row(TrajectoryRow {
+            step,
+            id,
+            position: glam::DVec2::new(x, y),
+            theta,
+        });
     }
     Ok(())
 }
@@ -299,7 +318,7 @@ pub fn read_trajectory_csv(
 pub fn read_trajectory_npy(
     path: &Path,
     n_agents: usize,
-    mut row: impl FnMut(u64, usize, glam::DVec2),
+    mut row: impl FnMut(TrajectoryRow),
 ) -> Result<()> {
     let malformed = |reason: String| Error::Malformed {
         path: path.to_path_buf(),
@@ -356,7 +375,12 @@ pub fn read_trajectory_npy(
         }
         let id = id as usize;
         check_id(path, format!("row {k}"), id, n_agents)?;
-        row(step as u64, id, glam::DVec2::new(v(2), v(3)));
+        row(TrajectoryRow {
+            step: step as u64,
+            id,
+            position: glam::DVec2::new(v(2), v(3)),
+            theta: v(4),
+        });
     }
     Ok(())
 }

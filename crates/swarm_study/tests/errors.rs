@@ -109,19 +109,19 @@ fn both_trajectory_formats_read_back_what_was_written() {
         writer.record(5, &poses).unwrap();
         writer.sync().unwrap();
         let mut rows = Vec::new();
-        read_trajectory(&run, 2, |step, id, p| rows.push((step, id, p))).unwrap();
+        read_trajectory(&run, 2, |r| rows.push((r.step, r.id, r.position, r.theta))).unwrap();
         let expected: Vec<_> = [0, 5]
             .iter()
             .flat_map(|&s| {
                 poses
                     .iter()
                     .enumerate()
-                    .map(move |(i, p)| (s, i, p.position))
+                    .map(move |(i, p)| (s, i, p.position, p.heading))
             })
             .collect();
         assert_eq!(rows, expected, "{format:?}");
         // An id beyond the scenario is an error naming the row.
-        let err = read_trajectory(&run, 1, |_, _, _| {}).unwrap_err();
+        let err = read_trajectory(&run, 1, |_| {}).unwrap_err();
         assert!(matches!(err, Error::Row { .. }), "{err:?}");
     }
 }

@@ -355,7 +355,11 @@ fn fused<F: Real, const S: usize>(
         let kind = &model.kinds[k];
         for_chunks!(range; ids: ref, pos: mut, heading: mut, trig: mut, readings: mut, wheels: mut; |live| {
             let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig);
-            let by_motor = kernels::act::<F, S>(act, kind, ids, &by_sensor);
+            let by_motor = if kind.external {
+                kernels::load_wheels(wheels)
+            } else {
+                kernels::act::<F, S>(act, kind, ids, &by_sensor)
+            };
             if keep {
                 kernels::store_readings(&by_sensor, readings);
                 kernels::store_wheels(&by_motor, wheels);
@@ -441,6 +445,10 @@ fn drive_slices<F: Real, const S: usize>(
 ) {
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
+        if kind.external {
+            // The drives set from outside stay in the components.
+            continue;
+        }
         for_chunks!(range; ids: ref, readings: ref, wheels: mut; |_live| {
             let by_sensor = kernels::load_readings(readings);
             let by_motor = kernels::act::<F, S>(act, kind, ids, &by_sensor);
