@@ -756,11 +756,16 @@ impl Simulation {
         if let Some(row) = drives.iter().position(|d| !d.iter().all(|v| v.is_finite())) {
             return Err(DriveError::NotFinite { row });
         }
-        ids.sort_unstable();
-        // Ids are unique, so they are exactly 0..n when the largest is n - 1.
+        // Ids are unique, so they are exactly 0..n when the largest is n - 1; only others
+        // need sorting, to find each id's row.
         let dense = ids
-            .last()
-            .is_none_or(|last| last.0 as usize + 1 == ids.len());
+            .iter()
+            .map(|id| id.0 as usize + 1)
+            .max()
+            .is_none_or(|end| end == ids.len());
+        if !dense {
+            ids.sort_unstable();
+        }
         let external: Vec<bool> = self
             .world
             .resource::<VehicleKinds>()

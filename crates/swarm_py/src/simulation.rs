@@ -71,6 +71,12 @@ impl Simulation {
         self.sim.n_agents()
     }
 
+    /// `"f64"` or `"f32"`: the dtype of positions, headings, readings and drives.
+    #[getter]
+    fn precision(&self) -> &'static str {
+        self.precision.name()
+    }
+
     /// The readings' width: the most sensors any kind has.
     #[getter]
     fn n_sensors(&self) -> usize {
@@ -101,9 +107,10 @@ impl Simulation {
                 };
                 let id = id.cast::<PyArray1<u32>>().map_err(|_| wrong("id", "uint32"))?;
                 let kind = kind.cast::<PyArray1<i32>>().map_err(|_| wrong("kind", "int32"))?;
-                let x = x.cast::<PyArray1<F>>().map_err(|_| wrong("x", F::NAME))?;
-                let y = y.cast::<PyArray1<F>>().map_err(|_| wrong("y", F::NAME))?;
-                let theta = theta.cast::<PyArray1<F>>().map_err(|_| wrong("theta", F::NAME))?;
+                let float = if F::NAME == "f32" { "float32" } else { "float64" };
+                let x = x.cast::<PyArray1<F>>().map_err(|_| wrong("x", float))?;
+                let y = y.cast::<PyArray1<F>>().map_err(|_| wrong("y", float))?;
+                let theta = theta.cast::<PyArray1<F>>().map_err(|_| wrong("theta", float))?;
                 let (mut id, mut kind) = (id.try_readwrite()?, kind.try_readwrite()?);
                 let (mut x, mut y, mut theta) =
                     (x.try_readwrite()?, y.try_readwrite()?, theta.try_readwrite()?);

@@ -142,3 +142,23 @@ def test_stepping_releases_the_gil():
     # Holding the GIL, the step would let this loop run only at the interpreter's switch
     # interval (5 ms); released, it spins freely the whole time.
     assert spins > 10_000
+
+
+def test_state_into_earlier_arrays():
+    scenario = swarm.load(path("scenarios", "zoo.ron"))
+    sim = swarm.Simulation(scenario)
+    assert sim.precision == "f64"
+    out = sim.state()
+    sim.step(3)
+    again = sim.state(out=out)
+    assert again is out
+    fresh = sim.state()
+    for key in ("id", "kind", "x", "y", "theta"):
+        assert np.array_equal(out[key], fresh[key]) and out[key].dtype == fresh[key].dtype
+    assert (fresh["kind"] == -1).any() and (fresh["kind"] >= 0).any()
+    with pytest.raises(swarm.SwarmError, match="rows"):
+        sim.state(out={k: v[:-1].copy() for k, v in out.items()})
+    with pytest.raises(swarm.SwarmError, match="float64"):
+        sim.state(out={**out, "x": out["x"].astype(np.float32)})
+    with pytest.raises(swarm.SwarmError, match="no \"theta\""):
+        sim.state(out={k: v for k, v in out.items() if k != "theta"})

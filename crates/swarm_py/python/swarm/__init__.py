@@ -136,6 +136,25 @@ class Simulation(_swarm.Simulation):
             scenario = load(scenario)
         return super().__new__(cls, scenario, threads)
 
+    def __init__(self, scenario: Union[Scenario, PathLike], threads: Optional[int] = None):
+        self._float = np.float32 if self.precision == "f32" else np.float64
+
+    def state(self, out: Optional[dict] = None) -> dict:
+        """Every living agent in id order: ``id``, ``kind`` (-1 for point agents), ``x``,
+        ``y``, ``theta``. ``out``, a dict from an earlier call with as many agents, is
+        refilled in place and returned."""
+        if out is None:
+            # numpy's allocator asks the kernel for huge pages, so fresh arrays fault less.
+            n = self.n_agents
+            out = {
+                "id": np.empty(n, np.uint32),
+                "kind": np.empty(n, np.int32),
+                "x": np.empty(n, self._float),
+                "y": np.empty(n, self._float),
+                "theta": np.empty(n, self._float),
+            }
+        return super().state(out)
+
     def set_drive(self, drive: Any) -> int:
         return super().set_drive(np.ascontiguousarray(drive, dtype=np.float64))
 
