@@ -18,6 +18,7 @@ mod precision;
 mod render;
 mod resume;
 mod seed;
+mod serve;
 mod sweep;
 mod tidy;
 mod util;

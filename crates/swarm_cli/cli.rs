@@ -20,6 +20,22 @@ pub struct Cli {
     pub command: Command,
 }
 
+/// `swarm serve`.
+#[derive(Debug, Args)]
+pub struct ServeArgs {
+    /// A scenario file to run live, or a run directory to replay from its trajectory.
+    pub target: PathBuf,
+    /// The port (0 picks a free one).
+    #[arg(long, default_value_t = 8080)]
+    pub port: u16,
+    /// The address to listen on; only this machine can connect by default.
+    #[arg(long, default_value = "127.0.0.1")]
+    pub host: String,
+    /// Override a field of the scenario, as `PATH=VALUE` (repeatable).
+    #[arg(long = "set", value_name = "PATH=VALUE")]
+    pub set: Vec<String>,
+}
+
 /// The subcommands.
 #[derive(Debug, Subcommand)]
 pub enum Command {
@@ -57,6 +73,8 @@ pub enum Command {
     },
     /// Run a parameter sweep: locally in parallel, or as a Slurm array job with --slurm.
     Sweep(SweepArgs),
+    /// Watch and steer a scenario live in the browser, or replay a run directory.
+    Serve(ServeArgs),
     /// Run one run of a sweep (what each Slurm array task does).
     SweepTask {
         /// The sweep directory.

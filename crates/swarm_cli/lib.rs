@@ -9,10 +9,12 @@ mod checkpoint;
 mod cli;
 mod frames;
 mod guard;
+mod live;
 mod load;
 mod output;
 mod plot;
 mod run;
+mod serve;
 mod signals;
 mod sweep;
 
@@ -98,6 +100,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             size,
             force,
         } => crate::plot::plot(&run_dir, output.as_deref(), size, force, verbosity),
+        Command::Serve(args) => crate::serve::serve(&args, verbosity),
         Command::Sweep(args) => match args.action {
             Some(SweepAction::Collect(opts)) => crate::sweep::collect(&opts, verbosity),
             None => {

@@ -85,11 +85,8 @@ impl Canvas {
 
     /// Blends a uniform colour through a per-pixel coverage mask of the same size.
     pub fn blend_mask(&mut self, mask: &[u8], color: Rgb) {
-        let n = self.data.len() / 3;
-        for (k, &m) in mask.iter().enumerate().take(n) {
-            if m > 0 {
-                self.blend_u8(k, color, m);
-            }
+        for (px, &m) in self.data.chunks_exact_mut(3).zip(mask) {
+            blend_pixel(px, color, m);
         }
     }
 
@@ -179,21 +176,6 @@ impl Canvas {
         }
     }
 
-    /// Blends `color` over pixel `(i, j)` with an 8-bit coverage.
-    #[inline]
-    fn blend_u8(&mut self, k: usize, color: Rgb, coverage: u8) {
-        let px = &mut self.data[k * 3..k * 3 + 3];
-        if coverage == 255 {
-            px.copy_from_slice(&color.0);
-            return;
-        }
-        let a = u32::from(coverage);
-        for (dst, src) in px.iter_mut().zip(color.0) {
-            let v = u32::from(*dst) * (255 - a) + u32::from(src) * a;
-            *dst = ((v + 127) / 255) as u8;
-        }
-    }
-
     /// Stamps a pre-rasterised disc at `centre`: its fill in `fill`, its ring in `ring`.
     pub fn stamp(&mut self, sprite: &DiscSprite, centre: DVec2, fill: Rgb, ring: Rgb) {
         if !centre.is_finite() {
@@ -238,17 +220,22 @@ impl Canvas {
             let (start, end) = spans[sy as usize];
             let sx0 = (-x0).max(start as i64);
             let sx1 = (w - x0).min(end as i64);
-            for sx in sx0..sx1 {
-                let m = (sy * side + sx) as usize;
-                let k = (y * w + x0 + sx) as usize;
-                let cf = fill_mask[m];
-                if cf > 0 {
-                    self.blend_u8(k, fill, cf);
+            if sx0 >= sx1 {
+                continue;
+            }
+            // One row as slices of the mask and the pixels, so the loop needs no bounds
+            // checks; each pixel takes the fill and then the ring, as ever.
+            let (m0, m1) = ((sy * side + sx0) as usize, (sy * side + sx1) as usize);
+            let (k0, k1) = ((y * w + x0 + sx0) as usize, (y * w + x0 + sx1) as usize);
+            let pixels = self.data[3 * k0..3 * k1].chunks_exact_mut(3);
+            if ring_mask.is_empty() {
+                for (px, &cf) in pixels.zip(&fill_mask[m0..m1]) {
+                    blend_pixel(px, fill, cf);
                 }
-                if let Some(&cr) = ring_mask.get(m)
-                    && cr > 0
-                {
-                    self.blend_u8(k, ring, cr);
+            } else {
+                for ((px, &cf), &cr) in pixels.zip(&fill_mask[m0..m1]).zip(&ring_mask[m0..m1]) {
+                    blend_pixel(px, fill, cf);
+                    blend_pixel(px, ring, cr);
                 }
             }
         }
@@ -438,6 +425,22 @@ impl Mask {
                 let v = (coverage * 255.0 + 0.5) as u8;
                 let k = j * self.width as usize + i;
                 self.data[k] = self.data[k].max(v);
+            }
+        }
+    }
+}
+
+/// Blends `color` over the RGB pixel `px` with an 8-bit coverage (none at 0, all at 255).
+#[inline(always)]
+fn blend_pixel(px: &mut [u8], color: Rgb, coverage: u8) {
+    match coverage {
+        0 => {}
+        255 => px.copy_from_slice(&color.0),
+        _ => {
+            let a = u32::from(coverage);
+            for (dst, src) in px.iter_mut().zip(color.0) {
+                let v = u32::from(*dst) * (255 - a) + u32::from(src) * a;
+                *dst = ((v + 127) / 255) as u8;
             }
         }
     }
