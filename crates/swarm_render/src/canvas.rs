@@ -85,8 +85,16 @@ impl Canvas {
 
     /// Blends a uniform colour through a per-pixel coverage mask of the same size.
     pub fn blend_mask(&mut self, mask: &[u8], color: Rgb) {
-        for (px, &m) in self.data.chunks_exact_mut(3).zip(mask) {
-            blend_pixel(px, color, m);
+        // Trails cover little of a frame: 16 pixels at a time, runs of no coverage are
+        // skipped whole.
+        const RUN: usize = 16;
+        for (pixels, coverage) in self.data.chunks_mut(3 * RUN).zip(mask.chunks(RUN)) {
+            if coverage.iter().all(|&m| m == 0) {
+                continue;
+            }
+            for (px, &m) in pixels.chunks_exact_mut(3).zip(coverage) {
+                blend_pixel(px, color, m);
+            }
         }
     }
 
@@ -217,26 +225,41 @@ impl Canvas {
             if y < 0 || y >= h {
                 continue;
             }
-            let (start, end) = spans[sy as usize];
-            let sx0 = (-x0).max(start as i64);
-            let sx1 = (w - x0).min(end as i64);
+            let span = spans[sy as usize];
+            let sx0 = (-x0).max(span.start as i64);
+            let sx1 = (w - x0).min(span.end as i64);
             if sx0 >= sx1 {
                 continue;
             }
-            // One row as slices of the mask and the pixels, so the loop needs no bounds
-            // checks; each pixel takes the fill and then the ring, as ever.
-            let (m0, m1) = ((sy * side + sx0) as usize, (sy * side + sx1) as usize);
-            let (k0, k1) = ((y * w + x0 + sx0) as usize, (y * w + x0 + sx1) as usize);
-            let pixels = self.data[3 * k0..3 * k1].chunks_exact_mut(3);
-            if ring_mask.is_empty() {
-                for (px, &cf) in pixels.zip(&fill_mask[m0..m1]) {
-                    blend_pixel(px, fill, cf);
+            // The row in three parts, as slices so the loops need no bounds checks: blended
+            // edges, and between them the solid run, which takes the fill as it is (what a
+            // blend at full coverage with no ring gives).
+            let (a, b) = (span.solid.0 as i64, span.solid.1 as i64);
+            let (a, b) = (a.clamp(sx0, sx1), b.clamp(sx0, sx1).max(a.clamp(sx0, sx1)));
+            // Pixel and mask indices of columns, from the row's origin (which may lie left
+            // of the image; every column used is inside it).
+            let pixel = |c: i64| (y * w + x0 + c) as usize;
+            let mask = |c: i64| (sy * side + c) as usize;
+            for (p, q) in [(sx0, a), (b, sx1)] {
+                if p >= q {
+                    continue;
                 }
-            } else {
-                for ((px, &cf), &cr) in pixels.zip(&fill_mask[m0..m1]).zip(&ring_mask[m0..m1]) {
-                    blend_pixel(px, fill, cf);
-                    blend_pixel(px, ring, cr);
+                let pixels = self.data[3 * pixel(p)..3 * pixel(q)].chunks_exact_mut(3);
+                let fills = &fill_mask[mask(p)..mask(q)];
+                if ring_mask.is_empty() {
+                    for (px, &cf) in pixels.zip(fills) {
+                        blend_pixel(px, fill, cf);
+                    }
+                } else {
+                    let rings = &ring_mask[mask(p)..mask(q)];
+                    for ((px, &cf), &cr) in pixels.zip(fills).zip(rings) {
+                        blend_pixel(px, fill, cf);
+                        blend_pixel(px, ring, cr);
+                    }
                 }
+            }
+            for px in self.data[3 * pixel(a)..3 * pixel(b)].chunks_exact_mut(3) {
+                px.copy_from_slice(&fill.0);
             }
         }
     }
@@ -289,8 +312,17 @@ pub struct DiscSprite {
     /// Per sub-pixel offset: fill coverage and ring coverage, `side × side` each (the ring
     /// empty when there is none).
     masks: Vec<(Vec<u8>, Vec<u8>)>,
-    /// Per sub-pixel offset and row: the columns `[start, end)` holding any coverage.
-    spans: Vec<Vec<(usize, usize)>>,
+    /// Per sub-pixel offset and row: the columns holding any coverage.
+    spans: Vec<Vec<RowSpan>>,
+}
+
+/// The columns of one row of a sprite: `[start, end)` hold any coverage, and `solid` is a
+/// run within them of fill alone at full coverage.
+#[derive(Clone, Copy, Debug)]
+struct RowSpan {
+    start: usize,
+    solid: (usize, usize),
+    end: usize,
 }
 
 impl DiscSprite {
@@ -346,8 +378,30 @@ impl DiscSprite {
                             fill[j * side + i] > 0 || ring.get(j * side + i).is_some_and(|&c| c > 0)
                         };
                         let start = (0..side).find(covered).unwrap_or(0);
-                        let end = (0..side).rev().find(covered).map_or(0, |i| i + 1);
-                        (start, end.max(start))
+                        let end = (0..side)
+                            .rev()
+                            .find(covered)
+                            .map_or(0, |i| i + 1)
+                            .max(start);
+                        // The longest run that is fill alone at full coverage, which a
+                        // stamp writes without blending.
+                        let solid = |i: usize| {
+                            fill[j * side + i] == 255
+                                && ring.get(j * side + i).is_none_or(|&c| c == 0)
+                        };
+                        let (mut best, mut run) = ((start, start), start);
+                        for i in start..end {
+                            if !solid(i) {
+                                run = i + 1;
+                            } else if i + 1 - run > best.1 - best.0 {
+                                best = (run, i + 1);
+                            }
+                        }
+                        RowSpan {
+                            start,
+                            solid: best,
+                            end,
+                        }
                     })
                     .collect();
                 masks.push((fill, ring));
@@ -449,6 +503,65 @@ fn blend_pixel(px: &mut [u8], color: Rgb, coverage: u8) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A stamp written the plain way: every pixel of the sprite's square, fill then ring.
+    fn stamp_plainly(c: &mut Canvas, sprite: &DiscSprite, centre: DVec2, fill: Rgb, ring: Rgb) {
+        let sub = DiscSprite::SUBPIXELS as f64;
+        let (ix, iy) = (centre.x.floor(), centre.y.floor());
+        let fx = (((centre.x - ix) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
+        let fy = (((centre.y - iy) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
+        let (fills, rings) = &sprite.masks[fy * DiscSprite::SUBPIXELS + fx];
+        let side = sprite.side as i64;
+        let (x0, y0) = (ix as i64 - sprite.reach, iy as i64 - sprite.reach);
+        for sy in 0..side {
+            for sx in 0..side {
+                let (x, y) = (x0 + sx, y0 + sy);
+                if x < 0 || y < 0 || x >= i64::from(c.width) || y >= i64::from(c.height) {
+                    continue;
+                }
+                let k = (y * i64::from(c.width) + x) as usize;
+                let m = (sy * side + sx) as usize;
+                blend_pixel(&mut c.data[3 * k..3 * k + 3], fill, fills[m]);
+                if let Some(&r) = rings.get(m) {
+                    blend_pixel(&mut c.data[3 * k..3 * k + 3], ring, r);
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn stamps_by_runs_equal_stamps_pixel_by_pixel() {
+        let mut next = crate::canvas::tests::uniform(7);
+        let sprites = [
+            DiscSprite::new(DVec2::splat(12.8), Some(1.5)),
+            DiscSprite::new(DVec2::new(6.0, 3.0), None),
+            DiscSprite::new(DVec2::splat(2.2), Some(0.8)),
+            DiscSprite::new(DVec2::splat(0.7), None),
+        ];
+        let (fill, ring) = (Rgb([200, 120, 30]), Rgb([10, 60, 200]));
+        for sprite in &sprites {
+            let mut fast = Canvas::filled(61, 47, Rgb([250, 250, 245]));
+            let mut plain = fast.clone();
+            for _ in 0..200 {
+                // Centres in and around the image, so that clipping on every side is met.
+                let centre = DVec2::new(next() * 90.0 - 15.0, next() * 76.0 - 15.0);
+                fast.stamp(sprite, centre, fill, ring);
+                stamp_plainly(&mut plain, sprite, centre, fill, ring);
+            }
+            assert!(fast == plain, "a sprite of reach {}", sprite.reach);
+            assert_ne!(fast, Canvas::filled(61, 47, Rgb([250, 250, 245])));
+        }
+    }
+
+    /// Uniform numbers in [0, 1) from a xorshift stream.
+    fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+        move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        }
+    }
 
     /// How much black ink a white canvas holds, in pixels' worth.
     fn ink(c: &Canvas) -> f64 {
