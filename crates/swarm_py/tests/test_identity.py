@@ -162,3 +162,34 @@ def test_state_into_earlier_arrays():
         sim.state(out={**out, "x": out["x"].astype(np.float32)})
     with pytest.raises(swarm.SwarmError, match="no \"theta\""):
         sim.state(out={k: v for k, v in out.items() if k != "theta"})
+
+
+def test_ctrl_c_stops_a_run_resumably(tmp_path, swarm_bin):
+    """Ctrl-C during `swarm.run` stops the run at the end of a step, as it stops the command:
+    Python sees KeyboardInterrupt, and run.json says interrupted at a step part way."""
+    import json
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    out = tmp_path / "run"
+    script = (
+        "import swarm, sys\n"
+        "try:\n"
+        f"    swarm.run({path('scenarios', 'swarm_1k.ron')!r}, out={str(out)!r}, steps=200000,\n"
+        "              args=['--record-every', '100000', '--checkpoint-every', '500'])\n"
+        "except KeyboardInterrupt:\n"
+        "    sys.exit(3)\n"
+    )
+    child = subprocess.Popen([sys.executable, "-c", script], stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 120
+    while not (out / "checkpoint.bin").exists():
+        assert time.time() < deadline and child.poll() is None, child.stderr.read()
+        time.sleep(0.05)
+    child.send_signal(signal.SIGINT)
+    _, err = child.communicate(timeout=120)
+    assert child.returncode == 3, err
+    manifest = json.loads((out / "run.json").read_text())
+    assert manifest["status"] == "interrupted", manifest
+    assert 0 < manifest["step"] < 200000
