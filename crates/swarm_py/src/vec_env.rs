@@ -473,29 +473,20 @@ impl VecEnv {
             .map(|a| [a[0], a[1]])
             .collect();
         let resetting = std::mem::take(&mut self.done);
-        // Step, then put the copies being reset at their next episode's start.
-        let this = &mut *self;
-        let (pool, backend) = (&this.pool, &mut this.backend);
-        let (episode, seed) = (&this.episode, this.seed);
-        let scenario = &this.scenario;
-        let n_agents = this.n_agents;
-        py.detach(|| match backend {
+        // Step, then put the copies being reset at their next episode's start. The
+        // backend is taken out meanwhile, so that the copies' starts are built by the same
+        // `&self` methods as at construction.
+        let mut backend = std::mem::replace(&mut self.backend, Backend::PerCopy(Vec::new()));
+        let this = &*self;
+        let stepped = py.detach(|| match &mut backend {
             Backend::Batched(sim) => {
                 sim.set_drives(&drives).map_err(|e| e.to_string())?;
                 sim.tick();
-                let restarts: Vec<(AgentId, Pose)> = pool.install(|| {
+                let restarts: Vec<(AgentId, Pose)> = this.pool.install(|| {
                     (0..e)
                         .into_par_iter()
                         .filter(|&env| resetting[env])
-                        .flat_map_iter(|env| {
-                            let first = (env * n_agents) as u32;
-                            scenario
-                                .with_seed(episode_seed(seed, env as u64, episode[env]))
-                                .initial_state()
-                                .agents
-                                .into_iter()
-                                .map(move |a| (AgentId(first + a.id.0), a.pose))
-                        })
+                        .flat_map_iter(|env| this.batch_poses(env as u64, this.episode[env]))
                         .collect()
                 });
                 if !restarts.is_empty() {
@@ -503,19 +494,13 @@ impl VecEnv {
                 }
                 Ok::<(), String>(())
             }
-            Backend::PerCopy(sims) => pool.install(|| {
+            Backend::PerCopy(sims) => this.pool.install(|| {
                 sims.par_iter_mut()
-                    .zip(drives.par_chunks(n_agents.max(1)))
+                    .zip(drives.par_chunks(this.n_agents.max(1)))
                     .enumerate()
                     .try_for_each(|(env, (sim, drives))| {
                         if resetting[env] {
-                            let scenario =
-                                scenario.with_seed(episode_seed(seed, env as u64, episode[env]));
-                            *sim = swarm_core::Simulation::new(
-                                scenario.config.clone(),
-                                scenario.initial_state(),
-                            );
-                            sim.set_parallelism(Parallelism::Serial);
+                            *sim = this.build_copy(env as u64, this.episode[env]);
                             return Ok(());
                         }
                         sim.set_drives(drives)
@@ -524,8 +509,9 @@ impl VecEnv {
                         Ok(())
                     })
             }),
-        })
-        .map_err(bad)?;
+        });
+        self.backend = backend;
+        stepped.map_err(bad)?;
         let obs = self.observations(py);
         let after = self.poses();
         for ((episode, steps), &reset) in
