@@ -292,14 +292,7 @@ impl Live {
             Command::Play {} => self.playing = true,
             Command::Pause {} => self.playing = false,
             Command::Step {} => self.sim.tick(),
-            Command::Speed { value } => {
-                if !(1..=MAX_SPEED).contains(&value) {
-                    return Err(format!(
-                        "speed must be from 1 to {MAX_SPEED} steps a frame; got {value}"
-                    ));
-                }
-                self.speed = value;
-            }
+            Command::Speed { value } => self.speed = speed(value, "steps")?,
             Command::Reset {} => {
                 self.sim = Simulation::try_new(
                     self.scenario.config.clone(),
@@ -452,6 +445,17 @@ impl Live {
     }
 }
 
+/// `value` as a speed of `unit`s a frame, from 1 to [`MAX_SPEED`].
+fn speed(value: u32, unit: &str) -> Result<u32, String> {
+    if (1..=MAX_SPEED).contains(&value) {
+        Ok(value)
+    } else {
+        Err(format!(
+            "speed must be from 1 to {MAX_SPEED} {unit} a frame; got {value}"
+        ))
+    }
+}
+
 fn source_mut(raw: &mut RawScenario, index: usize) -> Result<&mut RawSource, String> {
     let n = raw.sources.len();
     raw.sources
@@ -574,12 +578,7 @@ impl Replay {
             Command::Pause {} => self.playing = false,
             Command::Step {} => self.index = (self.index + 1).min(self.steps.len() - 1),
             Command::Reset {} => self.index = 0,
-            Command::Speed { value } => {
-                if !(1..=MAX_SPEED).contains(&value) {
-                    return Err(format!("speed must be from 1 to {MAX_SPEED} records a frame; got {value}"));
-                }
-                self.speed = value;
-            }
+            Command::Speed { value } => self.speed = speed(value, "records")?,
             Command::Seek { step } => match self.steps.binary_search(&step) {
                 Ok(i) => self.index = i,
                 Err(_) => {
