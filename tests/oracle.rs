@@ -73,6 +73,10 @@ fn bound(b: &WorldBounds, pose: &mut Pose, turn: bool) {
                 }
             }
         }
+        Boundary::Walls => {
+            p.x = p.x.clamp(b.min.x, b.max.x);
+            p.y = p.y.clamp(b.min.y, b.max.y);
+        }
         Boundary::Open => {}
     }
 }

@@ -5,6 +5,7 @@
 
 mod bad_input;
 mod behaviour;
+mod bodies;
 mod cli;
 mod engine;
 mod extend;

@@ -19,6 +19,11 @@ pub enum Boundary {
     Reflect,
     /// An open plane: nothing happens at the rectangle's edges.
     Open,
+    /// Solid walls: a vehicle's body stays inside, its centre at least its radius from every
+    /// edge, pushed back and sliding along a wall it drives into with its heading unchanged
+    /// (by the contacts set, [`crate::SimSystems::Contacts`]); a point agent stays within the
+    /// rectangle.
+    Walls,
 }
 
 /// The world rectangle and what happens at its edges.

@@ -18,7 +18,7 @@ use crate::field::FieldShape;
 use crate::lanes::Real;
 
 /// The most sensors one vehicle kind may carry.
-pub const MAX_SENSORS: usize = 4;
+pub const MAX_SENSORS: usize = 8;
 
 /// The number of motors (wheels) of a differential-drive vehicle: left, then right.
 pub const N_MOTORS: usize = 2;

@@ -7,6 +7,7 @@ use bevy_ecs::resource::Resource;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
+use crate::bodies::{BodySettings, Proximity};
 use crate::bounds::WorldBounds;
 use crate::components::{MAX_SENSORS, N_MOTORS};
 use crate::field::{FieldShape, Modality, Source};
@@ -29,6 +30,9 @@ pub struct SimConfig {
     /// The floating-point type of the state and its arithmetic.
     #[serde(default)]
     pub precision: Precision,
+    /// Vehicle contacts, obstacles and shadows.
+    #[serde(default)]
+    pub bodies: BodySettings,
 }
 
 /// The floating-point type the simulation state and arithmetic use.
@@ -138,8 +142,12 @@ pub struct SensorSpec {
     pub position: DVec2,
     /// The factor applied to the field value (the seed's `k1`, `k2`).
     pub gain: f64,
-    /// The stimulus it responds to.
+    /// The stimulus it responds to; unused by a proximity sensor.
     pub modality: Modality,
+    /// `Some` for an infrared distance sensor, which reads bodies and obstacles instead of
+    /// a field.
+    #[serde(default)]
+    pub proximity: Option<Proximity>,
 }
 
 /// A source a vehicle carries, centred on its body, which every other vehicle senses.
@@ -229,6 +237,7 @@ impl VehicleParams {
             position: DVec2::new(r * angle.cos(), r * angle.sin()),
             gain: 10.0,
             modality: Modality::Light,
+            proximity: None,
         };
         VehicleParams {
             name: name.to_string(),

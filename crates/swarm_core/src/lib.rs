@@ -72,6 +72,7 @@
 
 #![deny(unsafe_code)]
 
+mod bodies;
 mod bounds;
 mod components;
 mod config;
@@ -87,6 +88,10 @@ mod phases;
 mod schedule;
 mod sim;
 
+pub use bodies::{
+    BodyModel, BodySettings, ContactCounts, ContactSettings, IndexWanted, NeighbourIndex, Obstacle,
+    ObstacleError, ObstacleId, ObstacleShape, Proximity,
+};
 pub use bounds::{Boundary, WorldBounds};
 pub use components::{
     ActiveWindow, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS,

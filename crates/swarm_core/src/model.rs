@@ -98,6 +98,16 @@ pub(crate) struct SensorModel<F> {
     pub(crate) y: F,
     pub(crate) gain: F,
     pub(crate) modality: Modality,
+    /// An infrared sensor's ray, in the body frame.
+    pub(crate) proximity: Option<ProximityModel<F>>,
+}
+
+/// A proximity sensor's direction (cosine and sine in the body frame) and range.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct ProximityModel<F> {
+    pub(crate) cos: F,
+    pub(crate) sin: F,
+    pub(crate) range: F,
 }
 
 /// One sensor-to-motor connection.
@@ -140,6 +150,14 @@ impl<F: Real> KindModel<F> {
                     y: f(s.position.y),
                     gain: f(s.gain),
                     modality: s.modality,
+                    proximity: s.proximity.map(|p| {
+                        let (sin, cos) = p.direction.sin_cos();
+                        ProximityModel {
+                            cos: f(cos),
+                            sin: f(sin),
+                            range: f(p.range),
+                        }
+                    }),
                 })
                 .collect(),
             connections: k

@@ -4,6 +4,9 @@ use bevy_ecs::prelude::*;
 use bevy_ecs::schedule::{ScheduleConfigs, ScheduleLabel, SingleThreadedExecutor};
 use bevy_ecs::system::ScheduleSystem;
 
+use crate::bodies::{
+    contacts_wanted, index_bodies, index_wanted, refresh_bodies, resolve_contacts,
+};
 use crate::components::MAX_SENSORS;
 use crate::config::SimClock;
 use crate::delay::delay_readings;
@@ -20,27 +23,32 @@ use crate::phases::{
 ///
 /// 1. [`SimSystems::Stimuli`]: the model follows changed settings, sources move and switch
 ///    into this step's field, and the sources vehicles carry are gathered.
-/// 2. [`SimSystems::Sense`]: every sensor reads the field at this tick's poses into
+/// 2. [`SimSystems::Neighbours`]: the neighbour index ([`crate::NeighbourIndex`]) is built
+///    from this tick's poses, when proximity sensors or a caller read it.
+/// 3. [`SimSystems::Sense`]: every sensor reads the field at this tick's poses into
 ///    [`crate::SensorReadings`].
-/// 3. [`SimSystems::Act`]: readings drive the wheels through the wiring into
+/// 4. [`SimSystems::Act`]: readings drive the wheels through the wiring into
 ///    [`crate::WheelSpeeds`].
-/// 4. [`SimSystems::Integrate`]: wheel speeds move and turn the bodies; point agents climb
+/// 5. [`SimSystems::Integrate`]: wheel speeds move and turn the bodies; point agents climb
 ///    the gradient.
-/// 5. [`SimSystems::Boundary`]: the edge rule brings agents back into the world; then the
-///    clock ([`SimClock`]) advances.
-/// 6. [`SimSystems::Extract`]: in its own schedule, run after a tick when outputs are wanted
+/// 6. [`SimSystems::Boundary`]: the edge rule brings agents back into the world.
+/// 7. [`SimSystems::Contacts`]: overlapping bodies are pushed apart, and out of obstacles and
+///    walls; then the clock ([`SimClock`]) advances.
+/// 8. [`SimSystems::Extract`]: in its own schedule, run after a tick when outputs are wanted
 ///    ([`crate::Simulation::extract`]): copies what renderers and writers read out of the
 ///    world, so that they never touch it.
 ///
 /// A system added to a set with [`crate::Simulation::add_systems`] runs after the set's own
 /// systems and before the next set: one in `Sense` sees and may change this tick's readings
 /// before `Act` reads them, one in `Act` may set the wheels before `Integrate` moves the
-/// bodies. More sets (neighbour indexing, contacts) will slot into this order.
+/// bodies.
 #[derive(SystemSet, Clone, Copy, Debug, PartialEq, Eq, Hash)]
 #[non_exhaustive]
 pub enum SimSystems {
     /// This step's stimuli.
     Stimuli,
+    /// The neighbour index is built.
+    Neighbours,
     /// Sensors read the field.
     Sense,
     /// Readings drive the wheels.
@@ -49,6 +57,8 @@ pub enum SimSystems {
     Integrate,
     /// The edge rule.
     Boundary,
+    /// Overlaps are resolved.
+    Contacts,
     /// Copies for outputs, in the extract schedule.
     Extract,
 }
@@ -105,8 +115,24 @@ macro_rules! with_sensor_count {
                 const $S: usize = 3;
                 $body
             }
-            _ => {
+            4 => {
                 const $S: usize = 4;
+                $body
+            }
+            5 => {
+                const $S: usize = 5;
+                $body
+            }
+            6 => {
+                const $S: usize = 6;
+                $body
+            }
+            7 => {
+                const $S: usize = 7;
+                $body
+            }
+            _ => {
+                const $S: usize = 8;
                 $body
             }
         }
@@ -114,7 +140,7 @@ macro_rules! with_sensor_count {
 }
 pub(crate) use with_sensor_count;
 
-const _: () = assert!(MAX_SENSORS == 4, "with_sensor_count! lists 0 to 4 sensors");
+const _: () = assert!(MAX_SENSORS == 8, "with_sensor_count! lists 0 to 8 sensors");
 
 fn carriers<F: Real>(model: Res<Model<F>>) -> bool {
     model.carriers
@@ -124,6 +150,7 @@ fn carriers<F: Real>(model: Res<Model<F>>) -> bool {
 fn stimuli_systems<F: Real>() -> ScheduleConfigs<ScheduleSystem> {
     (
         refresh_model::<F>,
+        refresh_bodies::<F>,
         update_field::<F>,
         gather_carriers::<F>.run_if(carriers::<F>),
     )
@@ -141,11 +168,28 @@ pub(crate) fn tick_schedule<F: Real>(sensor_counts: &[usize]) -> Schedule {
     let mut schedule = Schedule::new(TickSchedule);
     schedule.set_executor(SingleThreadedExecutor::new());
     use SimSystems::*;
-    schedule.configure_sets((Stimuli, Sense, Act, Integrate, Boundary, Clock).chain());
-    for set in [Stimuli, Sense, Act, Integrate, Boundary] {
+    schedule.configure_sets(
+        (
+            Stimuli, Neighbours, Sense, Act, Integrate, Boundary, Contacts, Clock,
+        )
+            .chain(),
+    );
+    for set in [
+        Stimuli, Neighbours, Sense, Act, Integrate, Boundary, Contacts,
+    ] {
         schedule.configure_sets(Core(set).in_set(set));
     }
     schedule.add_systems(stimuli_systems::<F>().in_set(Core(Stimuli)));
+    schedule.add_systems(
+        index_bodies::<F>
+            .run_if(index_wanted::<F>)
+            .in_set(Core(Neighbours)),
+    );
+    schedule.add_systems(
+        resolve_contacts::<F>
+            .run_if(contacts_wanted::<F>)
+            .in_set(Core(Contacts)),
+    );
     for &count in sensor_counts {
         with_sensor_count!(count, S => {
             schedule.add_systems((
@@ -191,9 +235,15 @@ pub(crate) fn sense_schedule<F: Real>(sensor_counts: &[usize]) -> Schedule {
     let mut schedule = Schedule::default();
     schedule.set_executor(SingleThreadedExecutor::new());
     schedule.add_systems(stimuli_systems::<F>().in_set(Core(SimSystems::Stimuli)));
+    schedule.add_systems(
+        index_bodies::<F>
+            .run_if(index_wanted::<F>)
+            .in_set(Core(SimSystems::Neighbours))
+            .after(Core(SimSystems::Stimuli)),
+    );
     for &count in sensor_counts {
         with_sensor_count!(count, S => {
-            schedule.add_systems(sense_vehicles::<F, S>.after(Core(SimSystems::Stimuli)));
+            schedule.add_systems(sense_vehicles::<F, S>.after(Core(SimSystems::Neighbours)));
         });
     }
     schedule
@@ -220,6 +270,12 @@ pub(crate) fn set_schedule<F: Real>(set: SimSystems, sensor_counts: &[usize]) ->
         }
         SimSystems::Boundary => {
             schedule.add_systems((bound_vehicles::<F>, bound_followers::<F>));
+        }
+        SimSystems::Neighbours => {
+            schedule.add_systems(index_bodies::<F>);
+        }
+        SimSystems::Contacts => {
+            schedule.add_systems(resolve_contacts::<F>.run_if(contacts_wanted::<F>));
         }
         SimSystems::Extract => {
             schedule.add_systems(extract_agents::<F>);

@@ -5,6 +5,10 @@ use bevy_ecs::schedule::IntoScheduleConfigs;
 use bevy_ecs::system::ScheduleSystem;
 use serde::{Deserialize, Serialize};
 
+use crate::bodies::{
+    BodyModel, BodyScratch, BodySettings, ContactCounts, IndexWanted, NeighbourIndex, Obstacle,
+    ObstacleError, ObstacleId, ObstacleShape,
+};
 use crate::bounds::WorldBounds;
 use crate::components::{
     ActiveWindow, AgentBody, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex,
@@ -103,6 +107,13 @@ pub enum SimBuildError {
         /// The first agent out of order.
         agent: u32,
     },
+    /// An obstacle fails [`ObstacleShape::check`].
+    Obstacle {
+        /// The obstacle's index.
+        obstacle: usize,
+        /// What is wrong with it.
+        error: ObstacleError,
+    },
 }
 
 impl std::fmt::Display for SimBuildError {
@@ -119,6 +130,9 @@ impl std::fmt::Display for SimBuildError {
                 f,
                 "agent ids must increase and stay below next_id; agent {agent} does not"
             ),
+            SimBuildError::Obstacle { obstacle, error } => {
+                write!(f, "obstacle {obstacle}: {error}")
+            }
         }
     }
 }
@@ -327,7 +341,18 @@ impl Simulation {
         world.insert_resource(SourceScratch::default());
         world.insert_resource(Extracted::default());
         spawn_sources(&mut world, &config.sources);
+        for (i, shape) in config.bodies.obstacles.iter().enumerate() {
+            shape
+                .check()
+                .map_err(|error| SimBuildError::Obstacle { obstacle: i, error })?;
+            world.spawn((ObstacleId(i as u32), Obstacle(shape.clone())));
+        }
+        world.insert_resource(ContactCounts::default());
+        world.insert_resource(IndexWanted(false));
         crate::with_precision!(precision, F => {
+            world.insert_resource(BodyModel::<F>::new(&config.bodies, &config.kinds, &config.bounds));
+            world.insert_resource(NeighbourIndex::<F>::default());
+            world.insert_resource(BodyScratch::<F>::default());
             world.insert_resource(Model::<F>::new(&config.kinds, &config.bounds, &config.noise));
             world.insert_resource(ActiveField::<F>::default());
             world.insert_resource(DelayLines::<F>::from_states(&[], step));
@@ -845,6 +870,17 @@ impl Simulation {
             })
             .collect();
         sources.sort_by_key(|(id, _)| *id);
+        let mut obstacles: Vec<(ObstacleId, ObstacleShape)> = self
+            .world
+            .query::<(&ObstacleId, &Obstacle)>()
+            .iter(&self.world)
+            .map(|(id, o)| (*id, o.0.clone()))
+            .collect();
+        obstacles.sort_by_key(|(id, _)| *id);
+        let (contacts, occlusion) = crate::with_precision!(self.precision, F => {
+            let model = self.world.resource::<BodyModel<F>>();
+            (model.contacts, model.occlusion)
+        });
         SimConfig {
             bounds: *self.world.resource::<WorldBounds>(),
             sources: Sources(sources.into_iter().map(|(_, s)| s).collect()),
@@ -852,7 +888,23 @@ impl Simulation {
             mutual: self.world.resource::<MutualField>().settings,
             noise: *self.world.resource::<NoiseSettings>(),
             precision: self.precision,
+            bodies: BodySettings {
+                contacts,
+                obstacles: obstacles.into_iter().map(|(_, s)| s).collect(),
+                occlusion,
+            },
         }
+    }
+
+    /// What the last step's contact resolution counted.
+    pub fn contact_counts(&self) -> ContactCounts {
+        *self.world.resource::<ContactCounts>()
+    }
+
+    /// Builds the [`NeighbourIndex`] before sensing every tick even when no proximity sensor
+    /// reads it, for systems of yours that query it (a `Res<NeighbourIndex<F>>`).
+    pub fn keep_index(&mut self) {
+        self.world.insert_resource(IndexWanted(true));
     }
 }
 

@@ -1,6 +1,8 @@
 //! The vehicle kinds a scenario can name, as presets of the general description.
 
-use swarm_core::{Connection, GradientFollower, Response, VehicleParams};
+use swarm_core::{
+    Connection, GradientFollower, Modality, Proximity, Response, SensorSpec, VehicleParams,
+};
 
 /// What a kind name stands for.
 #[derive(Clone, Debug, PartialEq)]
@@ -12,7 +14,27 @@ pub enum KindPreset {
 }
 
 /// The kind names scenarios may use.
-pub const KIND_NAMES: &[&str] = &["1", "2a", "2b", "3a", "3b", "4a", "4b", "gradient"];
+pub const KIND_NAMES: &[&str] = &[
+    "1", "2a", "2b", "3a", "3b", "4a", "4b", "avoider", "gradient",
+];
+
+/// The directions of the avoider's eight infrared sensors, radians from forward: two ahead,
+/// two at the front corners, two at the sides and two behind, in the layout of an e-puck's.
+pub const AVOIDER_DIRECTIONS: [f64; 8] = [0.3, 0.8, 1.57, 2.64, -2.64, -1.57, -0.8, -0.3];
+
+/// How far the avoider's sensors see: one body diameter.
+pub const AVOIDER_RANGE: f64 = 0.1;
+
+/// The avoider's forward drive on each wheel.
+pub const AVOIDER_BIAS: f64 = 1.0;
+
+/// How strongly each of the avoider's sensors, in [`AVOIDER_DIRECTIONS`] order, speeds the
+/// wheel on its own side (and slows the other by as much): a near body ahead on the left
+/// speeds the left wheel and turns the vehicle right, away from it.
+pub const AVOIDER_WEIGHTS: [f64; 8] = [1.0, 0.8, 0.6, 0.0, 0.0, 0.6, 0.8, 1.0];
+
+/// How much a body straight ahead slows both wheels, from the two front sensors.
+pub const AVOIDER_BRAKE: f64 = 0.5;
 
 /// The reading at which an inhibited wheel stops: a sensor of gain 10 at a source of
 /// amplitude 1, so 3a comes to rest at such a source.
@@ -44,6 +66,11 @@ pub const THRESHOLD_BIAS: f64 = 0.5;
 ///   stimulus and pushed out from strong, it circles the source where `s = 9.5`.
 /// - `"4b"`: crossed with a threshold `1/(1 + exp(−20 (s − 9.5)))` and a bias of 0.5: below
 ///   the threshold it ignores the stimulus and goes straight; above it, it charges.
+/// - `"avoider"`: an obstacle avoider in the manner of the e-puck's Braitenberg controller:
+///   eight infrared sensors round the seed's body (`AVOIDER_DIRECTIONS`, range
+///   `AVOIDER_RANGE`), each weighted straight onto the wheels (`AVOIDER_WEIGHTS`,
+///   `AVOIDER_BRAKE`) over a forward bias (`AVOIDER_BIAS`): it drives straight on and turns
+///   away from whatever comes near.
 /// - `"gradient"`: the seed's point agent, `p' = p + 0.01 * grad P(p)`.
 pub fn preset(name: &str) -> Option<KindPreset> {
     let linear = |sensor, motor| Connection {
@@ -101,7 +128,48 @@ pub fn preset(name: &str) -> Option<KindPreset> {
             params.connections = vec![linear(1, 0), linear(0, 1)];
             Some(KindPreset::Vehicle(params))
         }
+        "avoider" => Some(KindPreset::Vehicle(avoider())),
         "gradient" => Some(KindPreset::Gradient(GradientFollower { step_size: 0.01 })),
         _ => None,
     }
+}
+
+/// The `"avoider"` preset.
+fn avoider() -> VehicleParams {
+    let mut params = VehicleParams::seed_body("avoider");
+    let r = 0.5 * params.body_diameter;
+    params.sensors = AVOIDER_DIRECTIONS
+        .iter()
+        .map(|&direction| SensorSpec {
+            position: glam::DVec2::new(r * direction.cos(), r * direction.sin()),
+            gain: 1.0,
+            modality: Modality::Light,
+            proximity: Some(Proximity {
+                direction,
+                range: AVOIDER_RANGE,
+            }),
+        })
+        .collect();
+    let weight = |sensor, motor, weight| Connection {
+        sensor,
+        motor,
+        weight,
+        response: Response::Linear,
+    };
+    params.connections.clear();
+    for (i, (&direction, &w)) in AVOIDER_DIRECTIONS.iter().zip(&AVOIDER_WEIGHTS).enumerate() {
+        if w == 0.0 {
+            continue;
+        }
+        // A sensor on the left (direction > 0) speeds the left wheel (0), slows the right.
+        let (own, other) = if direction > 0.0 { (0, 1) } else { (1, 0) };
+        params.connections.push(weight(i, own, w));
+        params.connections.push(weight(i, other, -w));
+    }
+    for front in [0, 7] {
+        params.connections.push(weight(front, 0, -AVOIDER_BRAKE));
+        params.connections.push(weight(front, 1, -AVOIDER_BRAKE));
+    }
+    params.bias = [AVOIDER_BIAS; 2];
+    params
 }

@@ -48,6 +48,7 @@ pub fn vehicle_config(sources: u32, boundary: Boundary, precision: Precision) ->
         mutual: MutualSettings::default(),
         noise: NoiseSettings::default(),
         precision,
+        bodies: Default::default(),
     }
 }
 

@@ -39,6 +39,73 @@ pub struct RawScenario {
     /// `F64` (the default, seed-exact) or `F32`.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub precision: Option<Precision>,
+    /// Vehicle–vehicle contacts, `contacts: (iterations: 4)`; without it vehicles pass
+    /// through each other, as in the seed.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contacts: Option<RawContacts>,
+    /// Static obstacles, which no vehicle enters.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub obstacles: Vec<RawObstacle>,
+    /// Whether obstacles cast shadows: a field sensor senses a source only when no obstacle
+    /// cuts the segment between them.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub occlusion: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
+}
+
+/// Vehicle–vehicle contacts.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RawContacts {
+    /// Rounds of overlap resolution per step (4 by default, 1 to 64).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub iterations: Option<u32>,
+}
+
+/// A static obstacle.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub enum RawObstacle {
+    /// A disc: `Circle(center: (x: 1, y: 1), radius: 0.2)`.
+    Circle {
+        /// Its centre.
+        center: RawPoint,
+        /// Its radius.
+        radius: f64,
+    },
+    /// An axis-aligned box by its corners: `Box(min: (x: 0, y: 0), max: (x: 1, y: 0.5))`.
+    Box {
+        /// The lower-left corner.
+        min: RawPoint,
+        /// The upper-right corner.
+        max: RawPoint,
+    },
+    /// A rectangle by its centre and full size, turned by `angle` radians counter-clockwise
+    /// (0 by default).
+    Rect {
+        /// Its centre.
+        center: RawPoint,
+        /// Its width (x) and height (y).
+        size: RawPoint,
+        /// Its rotation.
+        #[serde(default)]
+        angle: f64,
+    },
+    /// A thin wall between two points.
+    Segment {
+        /// One end.
+        a: RawPoint,
+        /// The other end.
+        b: RawPoint,
+    },
+    /// A closed simple polygon through its corners in order.
+    Polygon {
+        /// The corners.
+        points: Vec<RawPoint>,
+    },
 }
 
 /// A point in world units.
@@ -167,9 +234,50 @@ pub struct RawSensor {
     /// is reported with the field's path.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub gain: Option<f64>,
-    /// The stimulus it responds to (light by default).
-    #[serde(default, skip_serializing_if = "is_light")]
-    pub modality: Modality,
+    /// The stimulus it responds to (light by default), or `Proximity(range: r)` for an
+    /// infrared distance sensor.
+    #[serde(default, skip_serializing_if = "RawSensorModality::is_light")]
+    pub modality: RawSensorModality,
+    /// A proximity sensor's direction in the body frame, radians counter-clockwise from
+    /// forward (0 by default).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub direction: Option<f64>,
+}
+
+/// What a sensor responds to.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub enum RawSensorModality {
+    /// Light.
+    #[default]
+    Light,
+    /// Heat.
+    Heat,
+    /// Smell.
+    Odour,
+    /// Sound.
+    Sound,
+    /// Obstacles, walls and other vehicles' bodies along a ray, within `range`.
+    Proximity {
+        /// How far the sensor sees.
+        range: f64,
+    },
+}
+
+impl RawSensorModality {
+    fn is_light(&self) -> bool {
+        *self == RawSensorModality::Light
+    }
+
+    /// The field modality, or `None` for a proximity sensor.
+    pub fn field(self) -> Option<Modality> {
+        match self {
+            RawSensorModality::Light => Some(Modality::Light),
+            RawSensorModality::Heat => Some(Modality::Heat),
+            RawSensorModality::Odour => Some(Modality::Odour),
+            RawSensorModality::Sound => Some(Modality::Sound),
+            RawSensorModality::Proximity { .. } => None,
+        }
+    }
 }
 
 /// A vehicle kind spelled out in full.

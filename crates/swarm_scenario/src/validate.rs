@@ -10,6 +10,7 @@ use swarm_core::{
     MotorLimits, MutualSettings, N_MOTORS, NoiseSettings, Pose, Precision, Response, SensorSpec,
     SimConfig, SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds, splitmix64,
 };
+use swarm_core::{BodySettings, ContactSettings, ObstacleShape};
 
 use crate::error::ScenarioError;
 use crate::kinds::{KIND_NAMES, KindPreset, preset};
@@ -145,17 +146,11 @@ impl Scenario {
                     max,
                     heading,
                 } => {
+                    let radius = self.body_radius(entry.body);
                     for _ in 0..count {
                         let id = agents.len() as u64;
-                        let mut rng = agent_rng(self.raw.seed, id);
-                        let size = max - min;
-                        let x = min.x + rng.random::<f64>() * size.x;
-                        let y = min.y + rng.random::<f64>() * size.y;
-                        let theta = rng.random::<f64>() * std::f64::consts::TAU;
-                        let pose = Pose {
-                            position: DVec2::new(x, y),
-                            heading: heading.unwrap_or(theta),
-                        };
+                        // check_placement has drawn the same poses, so every one is found.
+                        let (pose, _) = self.group_pose(id, min, max, heading, radius);
                         agents.push(state(agents.len(), entry.body, pose));
                     }
                 }
@@ -167,6 +162,102 @@ impl Scenario {
             agents,
             delays: Vec::new(),
         }
+    }
+}
+
+impl Scenario {
+    /// The radius of a body: half its kind's diameter; 0 for a point agent.
+    fn body_radius(&self, body: AgentBody) -> f64 {
+        match body {
+            AgentBody::Vehicle(k) => 0.5 * self.config.kinds.0[usize::from(k.0)].body_diameter,
+            AgentBody::Gradient(_) => 0.0,
+        }
+    }
+
+    /// The obstacle a disc of `radius` at `p` would touch, if any.
+    fn obstacle_at(&self, p: DVec2, radius: f64) -> Option<usize> {
+        self.config.bodies.obstacles.iter().position(|o| {
+            let (lo, hi) = o.bounding_box();
+            let r = DVec2::splat(radius);
+            p.cmpge(lo - r).all() && p.cmple(hi + r).all() && o.distance(p) < radius.max(1e-12)
+        })
+    }
+
+    /// Group vehicle `id`'s pose: drawn from its own stream in the region (x, y, then the
+    /// heading), and, while its disc would touch an obstacle, x and y drawn again, at most
+    /// [`MAX_PLACEMENT_DRAWS`] times. Returns the pose and whether it is clear.
+    fn group_pose(
+        &self,
+        id: u64,
+        min: DVec2,
+        max: DVec2,
+        heading: Option<f64>,
+        radius: f64,
+    ) -> (Pose, bool) {
+        let mut rng = agent_rng(self.raw.seed, id);
+        let size = max - min;
+        let draw = |rng: &mut Pcg64Mcg| {
+            let x = min.x + rng.random::<f64>() * size.x;
+            let y = min.y + rng.random::<f64>() * size.y;
+            DVec2::new(x, y)
+        };
+        let mut position = draw(&mut rng);
+        let theta = rng.random::<f64>() * std::f64::consts::TAU;
+        let mut clear =
+            self.config.bodies.obstacles.is_empty() || self.obstacle_at(position, radius).is_none();
+        let mut draws = 1;
+        while !clear && draws < MAX_PLACEMENT_DRAWS {
+            position = draw(&mut rng);
+            clear = self.obstacle_at(position, radius).is_none();
+            draws += 1;
+        }
+        let pose = Pose {
+            position,
+            heading: heading.unwrap_or(theta),
+        };
+        (pose, clear)
+    }
+
+    /// Refuses single poses whose body touches an obstacle, and groups in which a vehicle
+    /// finds no clear spot.
+    fn check_placement(&self, ck: &Checker<'_>) -> Result<(), ScenarioError> {
+        if self.config.bodies.obstacles.is_empty() {
+            return Ok(());
+        }
+        let mut id = 0u64;
+        for (i, entry) in self.entries.iter().enumerate() {
+            let radius = self.body_radius(entry.body);
+            match entry.placement {
+                Placement::Single(pose) => {
+                    if let Some(k) = self.obstacle_at(pose.position, radius) {
+                        return Err(ck.err(
+                            format!("vehicles[{i}].pose"),
+                            format!("the vehicle's body would start inside obstacle {k} (obstacles[{k}])"),
+                        ));
+                    }
+                    id += 1;
+                }
+                Placement::Group {
+                    count,
+                    min,
+                    max,
+                    heading,
+                } => {
+                    for n in 0..count {
+                        if !self.group_pose(id, min, max, heading, radius).1 {
+                            return Err(ck.err(
+                                format!("vehicles[{i}]"),
+                                format!(
+                                    "vehicle {n} of the group (id {id}) found no spot clear of the obstacles in {MAX_PLACEMENT_DRAWS} draws; give the group more room"
+                                ),
+                            ));
+                        }
+                        id += 1;
+                    }
+                }
+            }
+        }
+        Ok(())
     }
 }
 
@@ -239,6 +330,7 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
     check_mutual_grids(&ck, &bounds, &kinds, &entries, mutual)?;
     let noise = check_noise(&ck, &raw)?;
     let precision = raw.precision.unwrap_or_default();
+    let bodies = check_bodies(&ck, &raw, &bounds)?;
     let mut config = SimConfig {
         bounds,
         sources: Sources(sources),
@@ -246,6 +338,7 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         mutual,
         noise,
         precision: Precision::F64,
+        bodies,
     };
     if precision == Precision::F32 {
         let corner = [bounds.min.x, bounds.min.y, bounds.max.x, bounds.max.y];
@@ -257,13 +350,158 @@ pub fn validate(path: &Path, raw: RawScenario, limits: Limits) -> Result<Scenari
         }
         config.precision = precision;
     }
-    Ok(Scenario {
+    let scenario = Scenario {
         raw,
         config,
         n_agents,
         entries,
+    };
+    scenario.check_placement(&ck)?;
+    Ok(scenario)
+}
+
+/// The most draws group placement makes for one vehicle before it gives up finding a spot
+/// clear of every obstacle.
+pub const MAX_PLACEMENT_DRAWS: u32 = 1000;
+
+/// A proximity sensor's ray, or `None` for a field sensor; `direction` belongs to proximity
+/// sensors only.
+fn sensor_proximity(
+    ck: &Checker<'_>,
+    at: &str,
+    s: &crate::raw::RawSensor,
+) -> Result<Option<swarm_core::Proximity>, ScenarioError> {
+    match s.modality {
+        crate::raw::RawSensorModality::Proximity { range } => {
+            let range = ck.positive(&format!("{at}.modality.range"), range)?;
+            let direction = ck.finite(&format!("{at}.direction"), s.direction.unwrap_or(0.0))?;
+            Ok(Some(swarm_core::Proximity { direction, range }))
+        }
+        _ if s.direction.is_some() => Err(ck.err(
+            format!("{at}.direction"),
+            "a direction belongs to a proximity sensor (modality: Proximity(range: …))",
+        )),
+        _ => Ok(None),
+    }
+}
+
+/// `contacts`, `obstacles` and `occlusion`.
+fn check_bodies(
+    ck: &Checker<'_>,
+    raw: &RawScenario,
+    bounds: &WorldBounds,
+) -> Result<BodySettings, ScenarioError> {
+    use crate::raw::RawObstacle;
+    let contacts = match raw.contacts {
+        Some(c) => {
+            let iterations = c
+                .iterations
+                .unwrap_or(ContactSettings::default().iterations);
+            if !(1..=64).contains(&iterations) {
+                return Err(ck.err(
+                    "contacts.iterations",
+                    format!("{iterations} is not between 1 and 64"),
+                ));
+            }
+            Some(ContactSettings { iterations })
+        }
+        None => None,
+    };
+    if raw.obstacles.len() > MAX_OBSTACLES {
+        return Err(ck.err(
+            "obstacles",
+            format!(
+                "{} obstacles is more than the limit of {MAX_OBSTACLES}",
+                raw.obstacles.len()
+            ),
+        ));
+    }
+    let mut obstacles = Vec::with_capacity(raw.obstacles.len());
+    for (i, o) in raw.obstacles.iter().enumerate() {
+        let at = format!("obstacles[{i}]");
+        let shape = match o {
+            RawObstacle::Circle { center, radius } => ObstacleShape::Circle {
+                center: ck.point(&format!("{at}.center"), *center)?,
+                radius: ck.positive(&format!("{at}.radius"), *radius)?,
+            },
+            RawObstacle::Box { min, max } => {
+                let min = ck.point(&format!("{at}.min"), *min)?;
+                let max = ck.point(&format!("{at}.max"), *max)?;
+                if !(min.x < max.x && min.y < max.y) {
+                    return Err(ck.err(&at, "max must be greater than min in both x and y"));
+                }
+                ObstacleShape::Rect {
+                    center: 0.5 * (min + max),
+                    half_size: 0.5 * (max - min),
+                    angle: 0.0,
+                }
+            }
+            RawObstacle::Rect {
+                center,
+                size,
+                angle,
+            } => ObstacleShape::Rect {
+                center: ck.point(&format!("{at}.center"), *center)?,
+                half_size: DVec2::new(
+                    0.5 * ck.positive(&format!("{at}.size.x"), size.x)?,
+                    0.5 * ck.positive(&format!("{at}.size.y"), size.y)?,
+                ),
+                angle: ck.finite(&format!("{at}.angle"), *angle)?,
+            },
+            RawObstacle::Segment { a, b } => ObstacleShape::Segment {
+                a: ck.point(&format!("{at}.a"), *a)?,
+                b: ck.point(&format!("{at}.b"), *b)?,
+            },
+            RawObstacle::Polygon { points } => {
+                if points.len() > MAX_POLYGON_POINTS {
+                    return Err(ck.err(
+                        format!("{at}.points"),
+                        format!(
+                            "{} points is more than the limit of {MAX_POLYGON_POINTS}",
+                            points.len()
+                        ),
+                    ));
+                }
+                ObstacleShape::Polygon {
+                    points: points
+                        .iter()
+                        .enumerate()
+                        .map(|(k, p)| ck.point(&format!("{at}.points[{k}]"), *p))
+                        .collect::<Result<_, _>>()?,
+                }
+            }
+        };
+        shape.check().map_err(|e| ck.err(&at, e.to_string()))?;
+        let (lo, hi) = shape.bounding_box();
+        let size = bounds.size();
+        let far = |v: f64, a: f64, b: f64, s: f64| v < a - 1e3 * s || v > b + 1e3 * s;
+        if far(lo.x, bounds.min.x, bounds.max.x, size.x)
+            || far(hi.x, bounds.min.x, bounds.max.x, size.x)
+            || far(lo.y, bounds.min.y, bounds.max.y, size.y)
+            || far(hi.y, bounds.min.y, bounds.max.y, size.y)
+        {
+            return Err(ck.err(
+                &at,
+                "lies more than a thousand world sizes outside the world",
+            ));
+        }
+        obstacles.push(shape);
+    }
+    if raw.occlusion && obstacles.is_empty() {
+        return Err(ck.err("occlusion", "shadows need obstacles to cast them"));
+    }
+    Ok(BodySettings {
+        contacts,
+        obstacles,
+        occlusion: raw.occlusion,
     })
 }
+
+/// The most obstacles a scenario may list.
+pub const MAX_OBSTACLES: usize = 100_000;
+
+/// The most corners one polygon may have.
+pub const MAX_POLYGON_POINTS: usize = 10_000;
 
 /// `steps` and `world`: the step limit, and a world of positive, finite size.
 fn check_world(ck: &Checker<'_>, raw: &RawScenario) -> Result<WorldBounds, ScenarioError> {
@@ -795,7 +1033,8 @@ fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams,
                         ));
                     }
                 },
-                modality: s.modality,
+                modality: s.modality.field().unwrap_or_default(),
+                proximity: sensor_proximity(ck, &format!("{at}.sensors[{i}]"), s)?,
             })
         })
         .collect::<Result<_, ScenarioError>>()?;

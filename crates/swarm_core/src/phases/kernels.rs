@@ -13,6 +13,7 @@
     reason = "lane loops index several arrays"
 )]
 
+use crate::bodies::BodyView;
 use crate::bounds::{Boundary, near_image, reflect_coordinate, wrap_coordinate};
 use crate::components::{
     AgentId, Heading, HeadingTrig, N_MOTORS, Position, SensorReadings, WheelSpeeds,
@@ -43,6 +44,8 @@ pub(crate) struct SenseContext<'a, F: Real> {
     pub(crate) bounds: BoundsModel<F>,
     /// The carried sources, when any vehicle carries one.
     pub(crate) mutual: Option<MutualView<'a>>,
+    /// Obstacles and other bodies, when proximity sensors or shadows read them.
+    pub(crate) bodies: Option<BodyView<'a, F>>,
     /// Noise.
     pub(crate) noise: NoiseModel<F>,
     /// This step's noise key.
@@ -84,8 +87,35 @@ pub(crate) fn sense<F: Real, const S: usize>(
         for i in 0..LANES {
             (wx[i], wy[i]) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
         }
+        if let Some(ray) = sensor.proximity {
+            // An infrared sensor: the first body or obstacle along its ray.
+            if let Some(view) = &cx.bodies {
+                for i in 0..live {
+                    let ux = cos[i] * ray.cos - sin[i] * ray.sin;
+                    let uy = sin[i] * ray.cos + cos[i] * ray.sin;
+                    acc[i] = view.proximity(ids[i].0, [wx[i], wy[i]], [ux, uy], ray.range);
+                }
+            }
+            for v in acc.iter_mut() {
+                *v = sensor.gain * *v;
+            }
+            continue;
+        }
+        let shadows = cx.bodies.as_ref().filter(|v| v.model.occlusion);
         for term in cx.field.terms(sensor.modality) {
             let mut d2 = [F::ZERO; LANES];
+            // Lanes whose segment to the source an obstacle cuts sense nothing of it.
+            let mut lit = [true; LANES];
+            if let Some(view) = shadows {
+                for i in 0..live {
+                    let (mut dx, mut dy) = (term.x - wx[i], term.y - wy[i]);
+                    if torus {
+                        dx = near_image(dx, b.size[0], b.half[0]);
+                        dy = near_image(dy, b.size[1], b.half[1]);
+                    }
+                    lit[i] = !view.shadowed([wx[i], wy[i]], [dx, dy]);
+                }
+            }
             if torus {
                 for i in 0..LANES {
                     let dx = near_image(wx[i] - term.x, b.size[0], b.half[0]);
@@ -99,26 +129,38 @@ pub(crate) fn sense<F: Real, const S: usize>(
                 }
             }
             let a = term.amplitude;
+            let mut value = [F::ZERO; LANES];
             match term.shape {
                 Shape::Gaussian { neg_sigma } => {
                     for i in 0..LANES {
-                        acc[i] += gaussian(a, neg_sigma, d2[i]);
+                        value[i] = gaussian(a, neg_sigma, d2[i]);
                     }
                 }
                 Shape::InverseSquare { core2 } => {
                     for i in 0..LANES {
-                        acc[i] += inverse_square(a, core2, d2[i]);
+                        value[i] = inverse_square(a, core2, d2[i]);
                     }
                 }
                 Shape::Power { core, neg_exponent } => {
                     for i in 0..LANES {
-                        acc[i] += power(a, core, neg_exponent, d2[i]);
+                        value[i] = power(a, core, neg_exponent, d2[i]);
                     }
                 }
                 Shape::Lamp { height, height2 } => {
                     for i in 0..LANES {
-                        acc[i] += lamp(a, height, height2, d2[i]);
+                        value[i] = lamp(a, height, height2, d2[i]);
                     }
+                }
+            }
+            if shadows.is_some() {
+                for i in 0..LANES {
+                    if lit[i] {
+                        acc[i] += value[i];
+                    }
+                }
+            } else {
+                for i in 0..LANES {
+                    acc[i] += value[i];
                 }
             }
         }
@@ -463,6 +505,12 @@ pub(crate) fn bound_positions<F: Real, const L: usize>(
                     p.y = reflect_coordinate(p.y, y0, y1);
                     *flip |= 2;
                 }
+            }
+        }
+        Boundary::Walls => {
+            for p in pos.iter_mut() {
+                p.x = clamp(p.x, x0, x1);
+                p.y = clamp(p.y, y0, y1);
             }
         }
         Boundary::Open => {}

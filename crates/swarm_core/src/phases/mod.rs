@@ -22,6 +22,7 @@ use bevy_ecs::system::SystemParam;
 pub(crate) use crate::lanes::LANES;
 pub(crate) use kernels::{body_to_world, bound_positions};
 
+use crate::bodies::{BodyModel, BodyView, NeighbourIndex};
 use crate::bounds::{Boundary, WorldBounds, near_image};
 use crate::components::{
     AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS, Position,
@@ -219,6 +220,8 @@ pub(crate) struct Tick<'w, F: Real> {
     simd: Res<'w, SimdChoice>,
     par: Res<'w, Parallelism>,
     keep: Res<'w, KeepSignals>,
+    bodies: Res<'w, BodyModel<F>>,
+    index: Res<'w, NeighbourIndex<F>>,
 }
 
 impl<F: Real> Tick<'_, F> {
@@ -240,6 +243,10 @@ impl<F: Real> Tick<'_, F> {
                 bounds: &self.bounds,
                 own,
             }),
+            bodies: self.bodies.sensed().then_some(BodyView {
+                model: &self.bodies,
+                index: &self.index,
+            }),
             noise: self.model.noise,
             key: step_key(self.model.noise.seed, self.clock.step),
         }
@@ -254,7 +261,8 @@ impl<F: Real> Tick<'_, F> {
 
     /// Whether a phase over a table of `n` vehicles runs on the task pool.
     fn parallel(&self, n: usize) -> bool {
-        self.par.enabled_for(n, !self.mutual.is_empty())
+        self.par
+            .enabled_for(n, !self.mutual.is_empty() || self.bodies.sensed())
     }
 
     fn path(&self) -> SimdPath {

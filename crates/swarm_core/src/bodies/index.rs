@@ -1,0 +1,405 @@
+//! The neighbour index: every vehicle body binned into a uniform grid of cells, rebuilt
+//! from the poses in O(N), and the queries contacts and proximity sensors make of it.
+
+use bevy_ecs::resource::Resource;
+
+use crate::bounds::near_image;
+use crate::lanes::Real;
+
+/// Every vehicle body of one moment, sorted into a uniform grid of square-ish cells.
+///
+/// Bodies are ordered by cell (rows of cells from the lowest y, each from the lowest x) and,
+/// within a cell, by [`crate::AgentId`], so the order, and every sum a query feeds, depends
+/// on the poses and ids alone: not on storage order, threads or SIMD width.
+///
+/// On a torus the grid covers the world and wraps, and offsets are minimum images; on a
+/// bounded or open world it covers the bodies' bounding box. A cell is at least as wide as
+/// the widest body, and the grid holds at most about four cells per body (cells grow for a
+/// sparse open world), so building costs O(N) and a query near a point looks at the bodies
+/// of the cells it overlaps.
+#[derive(Resource, Debug)]
+pub struct NeighbourIndex<F: Real> {
+    origin: [F; 2],
+    cell: [F; 2],
+    inverse: [f64; 2],
+    dims: [usize; 2],
+    /// `(size, half size)` of the world on a torus.
+    torus: Option<([F; 2], [F; 2])>,
+    /// Where each cell's bodies start in the sorted arrays; one more entry than cells.
+    start: Vec<u32>,
+    x: Vec<F>,
+    y: Vec<F>,
+    radius: Vec<F>,
+    id: Vec<u32>,
+    /// The sorted place of each body given to [`NeighbourIndex::build`], by its place there.
+    slot_of: Vec<u32>,
+    max_radius: F,
+    keys: Vec<u32>,
+}
+
+impl<F: Real> Default for NeighbourIndex<F> {
+    fn default() -> Self {
+        NeighbourIndex {
+            origin: [F::ZERO; 2],
+            cell: [F::ONE; 2],
+            inverse: [1.0; 2],
+            dims: [1, 1],
+            torus: None,
+            start: vec![0, 0],
+            x: Vec::new(),
+            y: Vec::new(),
+            radius: Vec::new(),
+            id: Vec::new(),
+            slot_of: Vec::new(),
+            max_radius: F::ZERO,
+            keys: Vec::new(),
+        }
+    }
+}
+
+/// The bodies to index, in any order: centre, radius and id of each.
+pub(crate) struct Bodies<F> {
+    pub(crate) x: Vec<F>,
+    pub(crate) y: Vec<F>,
+    pub(crate) radius: Vec<F>,
+    pub(crate) id: Vec<u32>,
+}
+
+impl<F> Default for Bodies<F> {
+    fn default() -> Self {
+        Bodies {
+            x: Vec::new(),
+            y: Vec::new(),
+            radius: Vec::new(),
+            id: Vec::new(),
+        }
+    }
+}
+
+impl<F> Bodies<F> {
+    pub(crate) fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.radius.clear();
+        self.id.clear();
+    }
+}
+
+/// The world as the index sees it.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct IndexWorld<F> {
+    /// The world's lower corner and size, and whether it wraps.
+    pub(crate) min: [F; 2],
+    pub(crate) size: [F; 2],
+    pub(crate) torus: bool,
+}
+
+impl<F: Real> NeighbourIndex<F> {
+    /// The number of bodies indexed.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+
+    /// Whether no body is indexed.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+
+    /// The cells' width and height.
+    pub fn cell_size(&self) -> [F; 2] {
+        self.cell
+    }
+
+    /// The number of cells along x and y.
+    pub fn dims(&self) -> [usize; 2] {
+        self.dims
+    }
+
+    /// The centre of the body in sorted place `slot`.
+    pub fn position(&self, slot: usize) -> [F; 2] {
+        [self.x[slot], self.y[slot]]
+    }
+
+    /// The radius of the body in sorted place `slot`.
+    pub fn radius(&self, slot: usize) -> F {
+        self.radius[slot]
+    }
+
+    /// The id of the body in sorted place `slot`.
+    pub fn id(&self, slot: usize) -> u32 {
+        self.id[slot]
+    }
+
+    /// The largest radius indexed.
+    pub fn max_radius(&self) -> F {
+        self.max_radius
+    }
+
+    /// The sorted place of the `i`-th body given to the build.
+    pub(crate) fn slot_of(&self, i: usize) -> usize {
+        self.slot_of[i] as usize
+    }
+
+    /// Rebuilds the index from `bodies` (the list is kept, sorted, in the index).
+    pub(crate) fn build(&mut self, bodies: &Bodies<F>, world: IndexWorld<F>) {
+        let n = bodies.x.len();
+        let max_radius = bodies
+            .radius
+            .iter()
+            .fold(F::ZERO, |m, &r| if r > m { r } else { m });
+        self.max_radius = max_radius;
+        // Cells at least a body wide, and at most about four per body.
+        let mut cell = (max_radius + max_radius).to_f64().max(1e-9);
+        let (origin, extent) = if world.torus || n == 0 {
+            (world.min, world.size)
+        } else {
+            let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+            for i in 0..n {
+                let p = [bodies.x[i].to_f64(), bodies.y[i].to_f64()];
+                for k in 0..2 {
+                    lo[k] = lo[k].min(p[k]);
+                    hi[k] = hi[k].max(p[k]);
+                }
+            }
+            let lo = lo.map(F::from_f64);
+            (lo, [F::from_f64(hi[0]) - lo[0], F::from_f64(hi[1]) - lo[1]])
+        };
+        let extent64 = extent.map(|e| e.to_f64().max(0.0));
+        let budget = (4 * n + 64) as f64;
+        let area = extent64[0].max(cell) * extent64[1].max(cell);
+        if area / (cell * cell) > budget {
+            cell = (area / budget).sqrt();
+        }
+        let mut dims = [1usize; 2];
+        let mut cells = [F::from_f64(cell); 2];
+        for k in 0..2 {
+            if world.torus {
+                // Whole cells that tile the period exactly.
+                dims[k] = ((extent64[k] / cell).floor() as usize).max(1);
+                cells[k] = F::from_f64(extent64[k] / dims[k] as f64);
+            } else {
+                dims[k] = (extent64[k] / cell).floor() as usize + 1;
+            }
+        }
+        self.origin = origin;
+        self.cell = cells;
+        self.inverse = cells.map(|c| 1.0 / c.to_f64());
+        self.dims = dims;
+        self.torus = world.torus.then(|| {
+            let half = F::from_f64(0.5);
+            (world.size, [half * world.size[0], half * world.size[1]])
+        });
+        // Counting sort by cell, in the order given.
+        let n_cells = dims[0] * dims[1];
+        self.start.clear();
+        self.start.resize(n_cells + 1, 0);
+        self.keys.clear();
+        self.keys.reserve(n);
+        for i in 0..n {
+            let key = self.cell_of(bodies.x[i], bodies.y[i]);
+            self.keys.push(key as u32);
+            self.start[key + 1] += 1;
+        }
+        for c in 0..n_cells {
+            self.start[c + 1] += self.start[c];
+        }
+        self.slot_of.clear();
+        self.slot_of.resize(n, 0);
+        let mut order = vec![0u32; n];
+        {
+            let mut cursor: Vec<u32> = self.start[..n_cells].to_vec();
+            for i in 0..n {
+                let key = self.keys[i] as usize;
+                order[cursor[key] as usize] = i as u32;
+                cursor[key] += 1;
+            }
+        }
+        // Within a cell, by id: cells hold a few bodies, so insertion sort.
+        for c in 0..n_cells {
+            let run = &mut order[self.start[c] as usize..self.start[c + 1] as usize];
+            for a in 1..run.len() {
+                let mut b = a;
+                while b > 0 && bodies.id[run[b - 1] as usize] > bodies.id[run[b] as usize] {
+                    run.swap(b - 1, b);
+                    b -= 1;
+                }
+            }
+        }
+        self.x.clear();
+        self.y.clear();
+        self.radius.clear();
+        self.id.clear();
+        for (slot, &i) in order.iter().enumerate() {
+            let i = i as usize;
+            self.x.push(bodies.x[i]);
+            self.y.push(bodies.y[i]);
+            self.radius.push(bodies.radius[i]);
+            self.id.push(bodies.id[i]);
+            self.slot_of[i] = slot as u32;
+        }
+    }
+
+    /// The cell coordinate of `v` along axis `k`, unclamped.
+    #[inline]
+    fn coordinate(&self, v: F, k: usize) -> i64 {
+        let c = ((v - self.origin[k]).to_f64() * self.inverse[k]).floor();
+        // Far outside any grid (or NaN): clamp before the cast.
+        c.clamp(-1e15, 1e15) as i64
+    }
+
+    #[inline]
+    fn cell_of(&self, x: F, y: F) -> usize {
+        let cx = self.coordinate(x, 0).clamp(0, self.dims[0] as i64 - 1) as usize;
+        let cy = self.coordinate(y, 1).clamp(0, self.dims[1] as i64 - 1) as usize;
+        cy * self.dims[0] + cx
+    }
+
+    /// The cells along axis `k` that `[lo, hi]` overlaps, in order, wrapped on a torus: calls
+    /// `f` with each cell coordinate once.
+    #[inline]
+    fn axis_cells(&self, lo: F, hi: F, k: usize, mut f: impl FnMut(usize)) {
+        let d = self.dims[k] as i64;
+        let (a, b) = (self.coordinate(lo, k), self.coordinate(hi, k));
+        if self.torus.is_some() {
+            if b - a + 1 >= d {
+                (0..d as usize).for_each(f);
+            } else {
+                (a..=b).for_each(|c| f(c.rem_euclid(d) as usize));
+            }
+        } else {
+            (a.max(0)..=b.min(d - 1)).for_each(|c| f(c as usize));
+        }
+    }
+
+    /// Calls `f(slot, dx, dy)` for every body in the cells within `reach` of `p`, where
+    /// `(dx, dy)` is the offset from `p` to the body's centre (the minimum image on a torus),
+    /// in the index's order. Bodies farther than `reach` may be among them; none nearer is
+    /// left out.
+    #[inline]
+    pub fn for_each_near(&self, p: [F; 2], reach: F, mut f: impl FnMut(usize, F, F)) {
+        self.for_each_near_in(&self.x, &self.y, p, reach, &mut f);
+    }
+
+    /// [`NeighbourIndex::for_each_near`] with the bodies' centres read from `x` and `y` (in
+    /// sorted order) instead of where they were indexed.
+    #[inline]
+    pub(crate) fn for_each_near_in(
+        &self,
+        x: &[F],
+        y: &[F],
+        p: [F; 2],
+        reach: F,
+        f: &mut impl FnMut(usize, F, F),
+    ) {
+        let torus = self.torus;
+        self.axis_cells(p[1] - reach, p[1] + reach, 1, |cy| {
+            self.axis_cells(p[0] - reach, p[0] + reach, 0, |cx| {
+                let c = cy * self.dims[0] + cx;
+                for j in self.start[c] as usize..self.start[c + 1] as usize {
+                    let (mut dx, mut dy) = (x[j] - p[0], y[j] - p[1]);
+                    if let Some((size, half)) = torus {
+                        dx = near_image(dx, size[0], half[0]);
+                        dy = near_image(dy, size[1], half[1]);
+                    }
+                    f(j, dx, dy);
+                }
+            });
+        });
+    }
+
+    /// The sorted centres, x and y.
+    pub(crate) fn centres(&self) -> (&[F], &[F]) {
+        (&self.x, &self.y)
+    }
+
+    /// The sorted radii and ids.
+    pub(crate) fn radii_ids(&self) -> (&[F], &[u32]) {
+        (&self.radius, &self.id)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn bodies(points: &[(f64, f64)]) -> Bodies<f64> {
+        Bodies {
+            x: points.iter().map(|p| p.0).collect(),
+            y: points.iter().map(|p| p.1).collect(),
+            radius: vec![0.05; points.len()],
+            id: (0..points.len() as u32).rev().collect(),
+        }
+    }
+
+    /// Every pair within `reach` is found, on a torus and in the open, whatever the order.
+    #[test]
+    fn queries_find_every_body_in_reach() {
+        let mut next = crate::testing::uniform(0x1234_5678_9abc_def0u64);
+        let points: Vec<(f64, f64)> = (0..600).map(|_| (next() * 2.0, next() * 2.0)).collect();
+        let b = bodies(&points);
+        for torus in [false, true] {
+            let mut index = NeighbourIndex::<f64>::default();
+            let world = IndexWorld {
+                min: [0.0, 0.0],
+                size: [2.0, 2.0],
+                torus,
+            };
+            index.build(&b, world);
+            assert_eq!(index.len(), points.len());
+            for (i, &(px, py)) in points.iter().enumerate() {
+                let reach = 0.13;
+                let mut found = Vec::new();
+                index.for_each_near([px, py], reach, |j, dx, dy| {
+                    if dx * dx + dy * dy <= reach * reach {
+                        found.push(index.id(j));
+                    }
+                });
+                let mut want: Vec<u32> = Vec::new();
+                for (j, &(qx, qy)) in points.iter().enumerate() {
+                    let (mut dx, mut dy) = (qx - px, qy - py);
+                    if torus {
+                        dx -= 2.0 * (dx / 2.0).round();
+                        dy -= 2.0 * (dy / 2.0).round();
+                    }
+                    if dx * dx + dy * dy <= reach * reach {
+                        want.push(b.id[j]);
+                    }
+                }
+                found.sort_unstable();
+                want.sort_unstable();
+                assert_eq!(found, want, "body {i}, torus {torus}");
+                assert_eq!(index.id(index.slot_of(i)), b.id[i]);
+            }
+        }
+    }
+
+    /// The sorted order depends on the poses and ids, not on the order given.
+    #[test]
+    fn the_order_is_the_same_for_any_input_order() {
+        let points = [
+            (0.1, 0.1),
+            (0.11, 0.1),
+            (1.5, 1.5),
+            (0.12, 0.09),
+            (1.52, 1.49),
+        ];
+        let world = IndexWorld {
+            min: [0.0, 0.0],
+            size: [2.0, 2.0],
+            torus: false,
+        };
+        let a = bodies(&points);
+        let mut reversed = Bodies::default();
+        for i in (0..points.len()).rev() {
+            reversed.x.push(a.x[i]);
+            reversed.y.push(a.y[i]);
+            reversed.radius.push(a.radius[i]);
+            reversed.id.push(a.id[i]);
+        }
+        let (mut one, mut two) = (NeighbourIndex::default(), NeighbourIndex::default());
+        one.build(&a, world);
+        two.build(&reversed, world);
+        assert_eq!(one.id, two.id);
+        assert_eq!(one.x, two.x);
+    }
+}

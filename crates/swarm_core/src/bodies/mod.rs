@@ -1,0 +1,638 @@
+//! Bodies: vehicles as discs that collide, static obstacles, the neighbour index, proximity
+//! (infrared) sensing and shadows.
+//!
+//! - [`NeighbourIndex`] bins every vehicle body into a uniform grid in O(N). The
+//!   [`crate::SimSystems::Neighbours`] set builds it from the tick's poses before sensing,
+//!   when proximity sensors (or a caller, [`crate::Simulation::keep_index`]) need it.
+//! - [`crate::SimSystems::Contacts`], after the boundary rule, resolves overlaps: first
+//!   between vehicles (when [`BodySettings::contacts`] is set), then against obstacles and
+//!   walls, which always hold.
+//! - Every obstacle is an entity with [`ObstacleId`] and [`Obstacle`]; [`BodyModel`] is their
+//!   compiled form, rebuilt when one changes.
+//!
+//! # The contact rule
+//!
+//! Each of `iterations` rounds moves every vehicle by half of each overlap it has with
+//! another, along the line of centres (the minimum image on a torus), all computed from the
+//! positions before the round: `p_i += Σ_j ½ (R_i + R_j − |p_i − p_j|) (p_i − p_j)/|p_i − p_j|`
+//! over the `j` it overlaps. The terms are summed in the neighbour index's order (cells, then
+//! ids), so the result does not depend on threads, storage or SIMD path. Two centres exactly
+//! on top of each other part along x, the lower id to −x. Candidates for a vehicle are the
+//! bodies indexed near it when the rounds begin.
+//!
+//! Then each vehicle touching an obstacle (its disc closer to it than its radius, or its
+//! centre inside it) moves to the obstacle's surface along the line to the nearest surface
+//! point, with its heading unchanged, so that a vehicle driving into a wall slides along it.
+//! Obstacles are taken in id order, twice over, so a vehicle wedged between two ends clear
+//! of both. Under [`crate::Boundary::Walls`] the world's edges hold the same way: every
+//! centre stays at least its radius inside. On a torus, positions pushed over an edge wrap.
+
+mod geometry;
+mod index;
+
+use bevy_ecs::prelude::*;
+use serde::{Deserialize, Serialize};
+
+pub use geometry::{ObstacleError, ObstacleShape};
+pub use index::NeighbourIndex;
+
+pub(crate) use geometry::Prim;
+pub(crate) use index::{Bodies, IndexWorld};
+
+use crate::bounds::{Boundary, WorldBounds, wrap_coordinate};
+use crate::components::{AgentId, HeadingTrig, KindIndex, Position};
+use crate::config::VehicleKinds;
+use crate::lanes::Real;
+use crate::parallel::Parallelism;
+
+/// How vehicle bodies interact, and the obstacles of the world.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodySettings {
+    /// Vehicle–vehicle contacts; `None` lets vehicles pass through each other (the seed's
+    /// world).
+    #[serde(default)]
+    pub contacts: Option<ContactSettings>,
+    /// The static obstacles, in id order.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleShape>,
+    /// Whether obstacles cast shadows: a sensor of a field only senses a source when no
+    /// obstacle cuts the segment from the sensor to the source.
+    #[serde(default)]
+    pub occlusion: bool,
+}
+
+/// Settings of vehicle–vehicle contacts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContactSettings {
+    /// Rounds of overlap resolution per step.
+    pub iterations: u32,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        ContactSettings { iterations: 4 }
+    }
+}
+
+/// An infrared distance sensor: it reads how near the first obstacle, wall or other
+/// vehicle's body is along a ray from the sensor.
+///
+/// The reading is `1 − t / range` for a hit at distance `t` along the ray (1 at contact),
+/// and 0 when nothing is within `range`; the sensor's gain multiplies it, as for any sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Proximity {
+    /// The ray's direction in the body frame, radians counter-clockwise from forward.
+    pub direction: f64,
+    /// How far the sensor sees, positive.
+    pub range: f64,
+}
+
+/// A static obstacle's place in scenario order.
+#[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub struct ObstacleId(pub u32);
+
+/// A static obstacle's shape. Changing it (or despawning the entity) rebuilds
+/// [`BodyModel`] before the next tick's sensing.
+#[derive(Component, Clone, Debug, PartialEq)]
+pub struct Obstacle(pub ObstacleShape);
+
+/// Contacts counted in the last step.
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct ContactCounts {
+    /// Pairs of vehicles overlapping when contact resolution began.
+    pub vehicle_pairs: u64,
+    /// Vehicles touching an obstacle or a wall before being pushed back.
+    pub obstacle: u64,
+}
+
+/// A uniform grid over the obstacles: each cell lists the obstacles within `margin` of it,
+/// so a query at a point lists every obstacle within `margin` of that point.
+#[derive(Debug, Default)]
+struct ObstacleGrid {
+    origin: [f64; 2],
+    inverse: f64,
+    dims: [usize; 2],
+    start: Vec<u32>,
+    items: Vec<u32>,
+}
+
+impl ObstacleGrid {
+    fn new<F: Real>(prims: &[Prim<F>], margin: f64) -> Self {
+        if prims.is_empty() {
+            return ObstacleGrid::default();
+        }
+        let boxes: Vec<([f64; 2], [f64; 2])> = prims
+            .iter()
+            .map(|p| {
+                let (lo, hi) = p.bounds();
+                (
+                    [lo[0].to_f64() - margin, lo[1].to_f64() - margin],
+                    [hi[0].to_f64() + margin, hi[1].to_f64() + margin],
+                )
+            })
+            .collect();
+        let lo = boxes.iter().fold([f64::INFINITY; 2], |m, b| {
+            [m[0].min(b.0[0]), m[1].min(b.0[1])]
+        });
+        let hi = boxes.iter().fold([f64::NEG_INFINITY; 2], |m, b| {
+            [m[0].max(b.1[0]), m[1].max(b.1[1])]
+        });
+        let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
+        let cell = margin.max(extent / 128.0).max(1e-9);
+        let dims = [
+            ((hi[0] - lo[0]) / cell).floor() as usize + 1,
+            ((hi[1] - lo[1]) / cell).floor() as usize + 1,
+        ];
+        let at =
+            |v: f64, k: usize| (((v - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        let mut lists = vec![Vec::new(); dims[0] * dims[1]];
+        for (i, (a, b)) in boxes.iter().enumerate() {
+            for cy in at(a[1], 1)..=at(b[1], 1) {
+                for cx in at(a[0], 0)..=at(b[0], 0) {
+                    lists[cy * dims[0] + cx].push(i as u32);
+                }
+            }
+        }
+        let mut start = vec![0u32];
+        let mut items = Vec::new();
+        for list in lists {
+            items.extend(list);
+            start.push(items.len() as u32);
+        }
+        ObstacleGrid {
+            origin: lo,
+            inverse: 1.0 / cell,
+            dims,
+            start,
+            items,
+        }
+    }
+
+    /// The obstacles within the grid's margin of `p`, in id order.
+    #[inline]
+    fn near(&self, p: [f64; 2]) -> &[u32] {
+        if self.items.is_empty() {
+            return &[];
+        }
+        let cx = ((p[0] - self.origin[0]) * self.inverse).floor();
+        let cy = ((p[1] - self.origin[1]) * self.inverse).floor();
+        if !(cx >= 0.0 && cy >= 0.0 && cx < self.dims[0] as f64 && cy < self.dims[1] as f64) {
+            return &[];
+        }
+        let c = cy as usize * self.dims[0] + cx as usize;
+        &self.items[self.start[c] as usize..self.start[c + 1] as usize]
+    }
+}
+
+/// The bodies' model in the working precision: obstacles compiled for queries, each kind's
+/// radius, the contact and shadow settings.
+#[derive(Resource, Debug)]
+pub struct BodyModel<F: Real> {
+    pub(crate) contacts: Option<ContactSettings>,
+    pub(crate) occlusion: bool,
+    pub(crate) prims: Vec<Prim<F>>,
+    grid: ObstacleGrid,
+    /// The world's corners when its edges are walls.
+    pub(crate) walls: Option<([F; 2], [F; 2])>,
+    pub(crate) world: IndexWorld<F>,
+    /// Each kind's body radius.
+    pub(crate) radius: Vec<F>,
+    /// Whether any kind has a proximity sensor.
+    pub(crate) proximity: bool,
+    /// The obstacles this model was compiled from, to notice changes.
+    shapes: Vec<ObstacleShape>,
+}
+
+impl<F: Real> BodyModel<F> {
+    pub(crate) fn new(settings: &BodySettings, kinds: &VehicleKinds, bounds: &WorldBounds) -> Self {
+        let f = F::from_f64;
+        let radius: Vec<F> = kinds.0.iter().map(|k| f(0.5 * k.body_diameter)).collect();
+        // Everything a vehicle's disc or rays can reach from its centre.
+        let margin = kinds
+            .0
+            .iter()
+            .map(|k| {
+                let reach = k
+                    .sensors
+                    .iter()
+                    .filter_map(|s| s.proximity.map(|p| s.position.length() + p.range))
+                    .fold(0.0f64, f64::max);
+                (0.5 * k.body_diameter).max(reach)
+            })
+            .fold(0.0f64, f64::max)
+            * 1.001
+            + 1e-9;
+        let prims: Vec<Prim<F>> = settings.obstacles.iter().map(Prim::compile).collect();
+        let size = bounds.size();
+        BodyModel {
+            contacts: settings.contacts,
+            occlusion: settings.occlusion,
+            grid: ObstacleGrid::new(&prims, margin),
+            prims,
+            walls: (bounds.boundary == Boundary::Walls).then(|| {
+                (
+                    [f(bounds.min.x), f(bounds.min.y)],
+                    [f(bounds.max.x), f(bounds.max.y)],
+                )
+            }),
+            world: IndexWorld {
+                min: [f(bounds.min.x), f(bounds.min.y)],
+                size: [f(size.x), f(size.y)],
+                torus: bounds.boundary == Boundary::Torus,
+            },
+            radius,
+            proximity: kinds
+                .0
+                .iter()
+                .any(|k| k.sensors.iter().any(|s| s.proximity.is_some())),
+            shapes: settings.obstacles.clone(),
+        }
+    }
+
+    /// Whether the contacts set has work: vehicle contacts, obstacles or walls.
+    pub(crate) fn resolves(&self) -> bool {
+        self.contacts.is_some() || !self.prims.is_empty() || self.walls.is_some()
+    }
+
+    /// Whether sensing reads bodies: proximity sensors, or shadows cast by obstacles.
+    pub(crate) fn sensed(&self) -> bool {
+        self.proximity || (self.occlusion && !self.prims.is_empty())
+    }
+
+    /// The obstacles within the model's margin of `p`.
+    #[inline]
+    pub(crate) fn near(&self, p: [F; 2]) -> impl Iterator<Item = &Prim<F>> {
+        self.grid
+            .near([p[0].to_f64(), p[1].to_f64()])
+            .iter()
+            .map(|&i| &self.prims[i as usize])
+    }
+
+    /// Whether an obstacle cuts the segment from `o` to `o + d`.
+    #[inline]
+    pub(crate) fn blocked(&self, o: [F; 2], d: [F; 2]) -> bool {
+        self.prims.iter().any(|p| p.ray(o, d).is_some())
+    }
+
+    /// Moves the disc at `p` of `radius` out of every obstacle and inside the walls; returns
+    /// the new centre and whether it touched any.
+    #[inline]
+    fn hold(&self, mut p: [F; 2], radius: F) -> ([F; 2], bool) {
+        let mut touched = false;
+        for _ in 0..2 {
+            for prim in self.near(p) {
+                if let Some(q) = prim.push_out(p, radius) {
+                    p = q;
+                    touched = true;
+                }
+            }
+        }
+        if let Some((lo, hi)) = self.walls {
+            for k in 0..2 {
+                let (a, b) = (lo[k] + radius, hi[k] - radius);
+                let v = if a > b {
+                    F::from_f64(0.5) * (lo[k] + hi[k])
+                } else if p[k] < a {
+                    a
+                } else if p[k] > b {
+                    b
+                } else {
+                    p[k]
+                };
+                touched |= v != p[k];
+                p[k] = v;
+            }
+        }
+        (p, touched)
+    }
+
+    /// The distance fraction in `[0, 1]` along `o + t·d` of the first wall; 1 when none is
+    /// nearer, 0 when `o` is outside the walls.
+    #[inline]
+    fn wall_ray(&self, o: [F; 2], d: [F; 2]) -> F {
+        let Some((lo, hi)) = self.walls else {
+            return F::ONE;
+        };
+        let mut t = F::ONE;
+        for k in 0..2 {
+            if o[k] < lo[k] || o[k] > hi[k] {
+                return F::ZERO;
+            }
+            let edge = if d[k] > F::ZERO {
+                (hi[k] - o[k]) / d[k]
+            } else if d[k] < F::ZERO {
+                (lo[k] - o[k]) / d[k]
+            } else {
+                F::ONE
+            };
+            if edge < t {
+                t = edge;
+            }
+        }
+        t
+    }
+}
+
+/// What sensing reads of the bodies: the obstacles, and the index of the other vehicles.
+pub(crate) struct BodyView<'a, F: Real> {
+    pub(crate) model: &'a BodyModel<F>,
+    pub(crate) index: &'a NeighbourIndex<F>,
+}
+
+impl<F: Real> BodyView<'_, F> {
+    /// A proximity sensor's reading: the sensor at `o` looks along the unit direction `u`
+    /// for `range`, on the vehicle `own` (whose body it does not see).
+    #[inline]
+    pub(crate) fn proximity(&self, own: u32, o: [F; 2], u: [F; 2], range: F) -> F {
+        let d = [u[0] * range, u[1] * range];
+        let mut t = self.model.wall_ray(o, d);
+        for prim in self.model.near(o) {
+            if let Some(h) = prim.ray(o, d)
+                && h < t
+            {
+                t = h;
+            }
+        }
+        let (radii, ids) = self.index.radii_ids();
+        let reach = range + self.index.max_radius();
+        self.index.for_each_near(o, reach, |j, cx, cy| {
+            if ids[j] == own {
+                return;
+            }
+            // The body's centre is at (cx, cy) from the sensor.
+            let r = radii[j];
+            let cc = cx * cx + cy * cy - r * r;
+            if cc <= F::ZERO {
+                t = F::ZERO;
+                return;
+            }
+            let b = -(cx * d[0] + cy * d[1]);
+            if b >= F::ZERO {
+                return;
+            }
+            let a = range * range;
+            let disc = b * b - a * cc;
+            if disc < F::ZERO {
+                return;
+            }
+            let h = (-b - disc.sqrt()) / a;
+            if h < t {
+                t = h;
+            }
+        });
+        F::ONE - t
+    }
+
+    /// Whether an obstacle hides a source at offset `d` from the sensor at `o`.
+    #[inline]
+    pub(crate) fn shadowed(&self, o: [F; 2], d: [F; 2]) -> bool {
+        self.model.blocked(o, d)
+    }
+}
+
+/// Rebuilds [`BodyModel`] when an obstacle entity was added, changed or removed, or the
+/// kinds changed, in [`crate::SimSystems::Stimuli`].
+pub(crate) fn refresh_bodies<F: Real>(
+    mut model: ResMut<BodyModel<F>>,
+    kinds: Res<VehicleKinds>,
+    bounds: Res<WorldBounds>,
+    obstacles: Query<(&ObstacleId, Ref<Obstacle>)>,
+) {
+    let changed = obstacles.iter().any(|(_, o)| o.is_changed())
+        || obstacles.iter().len() != model.shapes.len()
+        || kinds.is_changed()
+        || bounds.is_changed();
+    if !changed {
+        return;
+    }
+    let mut list: Vec<(ObstacleId, ObstacleShape)> =
+        obstacles.iter().map(|(id, o)| (*id, o.0.clone())).collect();
+    list.sort_by_key(|(id, _)| *id);
+    let settings = BodySettings {
+        contacts: model.contacts,
+        obstacles: list.into_iter().map(|(_, s)| s).collect(),
+        occlusion: model.occlusion,
+    };
+    *model = BodyModel::new(&settings, &kinds, &bounds);
+}
+
+/// Whether the neighbour index is built before sensing: proximity sensors read it, or a
+/// caller asked for it ([`crate::Simulation::keep_index`]).
+#[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct IndexWanted(pub bool);
+
+pub(crate) fn index_wanted<F: Real>(wanted: Res<IndexWanted>, model: Res<BodyModel<F>>) -> bool {
+    wanted.0 || model.proximity
+}
+
+pub(crate) fn contacts_wanted<F: Real>(model: Res<BodyModel<F>>) -> bool {
+    model.resolves()
+}
+
+/// Reusable memory of the index build and contact resolution.
+#[derive(Resource)]
+pub(crate) struct BodyScratch<F: Real> {
+    bodies: Bodies<F>,
+    index: NeighbourIndex<F>,
+    x: Vec<F>,
+    y: Vec<F>,
+    next_x: Vec<F>,
+    next_y: Vec<F>,
+}
+
+impl<F: Real> Default for BodyScratch<F> {
+    fn default() -> Self {
+        BodyScratch {
+            bodies: Bodies::default(),
+            index: NeighbourIndex::default(),
+            x: Vec::new(),
+            y: Vec::new(),
+            next_x: Vec::new(),
+            next_y: Vec::new(),
+        }
+    }
+}
+
+type VehicleBodies<'w, 's, F> = Query<
+    'w,
+    's,
+    (&'static AgentId, &'static KindIndex, &'static Position<F>),
+    With<HeadingTrig<F>>,
+>;
+
+type MovableBodies<'w, 's, F> = Query<
+    'w,
+    's,
+    (
+        &'static AgentId,
+        &'static KindIndex,
+        &'static mut Position<F>,
+    ),
+    With<HeadingTrig<F>>,
+>;
+
+fn gather<F: Real>(model: &BodyModel<F>, query: &VehicleBodies<'_, '_, F>, out: &mut Bodies<F>) {
+    out.clear();
+    for (id, kind, p) in query {
+        out.x.push(p.x);
+        out.y.push(p.y);
+        out.radius.push(model.radius[usize::from(kind.0)]);
+        out.id.push(id.0);
+    }
+}
+
+/// Builds [`NeighbourIndex`] from this tick's poses, in [`crate::SimSystems::Neighbours`].
+pub(crate) fn index_bodies<F: Real>(
+    model: Res<BodyModel<F>>,
+    mut index: ResMut<NeighbourIndex<F>>,
+    mut scratch: ResMut<BodyScratch<F>>,
+    query: VehicleBodies<F>,
+) {
+    gather(&model, &query, &mut scratch.bodies);
+    index.build(&scratch.bodies, model.world);
+}
+
+/// Runs `f(i, &mut out[i])` for every element, on the compute task pool when `parallel`, in
+/// parts of `part`; each element is computed on its own, so the split never changes a result.
+fn fill<T: Send>(parallel: bool, out: &mut [T], part: usize, f: impl Fn(usize, &mut T) + Sync) {
+    if !parallel || out.len() <= part {
+        out.iter_mut().enumerate().for_each(|(i, v)| f(i, v));
+        return;
+    }
+    let pool = bevy_tasks::ComputeTaskPool::get();
+    let f = &f;
+    pool.scope(|scope| {
+        for (c, chunk) in out.chunks_mut(part).enumerate() {
+            scope.spawn(async move {
+                for (k, v) in chunk.iter_mut().enumerate() {
+                    f(c * part + k, v);
+                }
+            });
+        }
+    });
+}
+
+/// Resolves overlaps between vehicles, then against obstacles and walls, in
+/// [`crate::SimSystems::Contacts`] (the rule is in the module's documentation).
+pub(crate) fn resolve_contacts<F: Real>(
+    model: Res<BodyModel<F>>,
+    par: Res<Parallelism>,
+    mut scratch: ResMut<BodyScratch<F>>,
+    mut counts: ResMut<ContactCounts>,
+    mut query: MovableBodies<F>,
+) {
+    let scratch = &mut *scratch;
+    scratch.bodies.clear();
+    for (id, kind, p) in &query {
+        scratch.bodies.x.push(p.x);
+        scratch.bodies.y.push(p.y);
+        scratch
+            .bodies
+            .radius
+            .push(model.radius[usize::from(kind.0)]);
+        scratch.bodies.id.push(id.0);
+    }
+    let n = scratch.bodies.x.len();
+    let parallel = par.enabled_for(n / 4, true);
+    let part = 4096;
+    let mut pairs = 0u64;
+    let holds = !model.prims.is_empty() || model.walls.is_some();
+    let mut first_touches = None;
+    if let Some(contacts) = model.contacts {
+        let index = &mut scratch.index;
+        index.build(&scratch.bodies, model.world);
+        let (x0, y0) = index.centres();
+        scratch.x.clear();
+        scratch.x.extend_from_slice(x0);
+        scratch.y.clear();
+        scratch.y.extend_from_slice(y0);
+        let index = &scratch.index;
+        let (radii, ids) = index.radii_ids();
+        let reach = index.max_radius();
+        let half = F::from_f64(0.5);
+        for round in 0..contacts.iterations {
+            let (x, y) = (&scratch.x, &scratch.y);
+            let mut moves = vec![([F::ZERO; 2], 0u32); n];
+            fill(parallel, &mut moves, part, |i, out| {
+                let p = [x[i], y[i]];
+                let ri = radii[i];
+                let (mut sx, mut sy, mut overlaps) = (F::ZERO, F::ZERO, 0u32);
+                index.for_each_near_in(x, y, p, ri + reach, &mut |j, dx, dy| {
+                    if j == i {
+                        return;
+                    }
+                    // (dx, dy) runs from i to j; i moves the other way.
+                    let rr = ri + radii[j];
+                    let d2 = dx * dx + dy * dy;
+                    if d2 >= rr * rr {
+                        return;
+                    }
+                    if j > i {
+                        overlaps += 1;
+                    }
+                    if d2 > F::ZERO {
+                        let d = d2.sqrt();
+                        let s = half * (rr - d) / d;
+                        sx += -dx * s;
+                        sy += -dy * s;
+                    } else {
+                        let away = if ids[i] < ids[j] { -half } else { half };
+                        sx += away * rr;
+                    }
+                });
+                *out = ([sx, sy], overlaps);
+            });
+            if round == 0 {
+                pairs = moves.iter().map(|m| u64::from(m.1)).sum();
+            }
+            scratch.next_x.clear();
+            scratch.next_y.clear();
+            let mut touching = 0u64;
+            for (i, (m, _)) in moves.iter().enumerate() {
+                // Obstacles and walls hold in every round, so that bodies pressed against
+                // them push back on the others.
+                let p = [scratch.x[i] + m[0], scratch.y[i] + m[1]];
+                let (p, touched) = if holds {
+                    model.hold(p, radii[i])
+                } else {
+                    (p, false)
+                };
+                touching += u64::from(touched);
+                scratch.next_x.push(p[0]);
+                scratch.next_y.push(p[1]);
+            }
+            if round == 0 {
+                first_touches = Some(touching);
+            }
+            std::mem::swap(&mut scratch.x, &mut scratch.next_x);
+            std::mem::swap(&mut scratch.y, &mut scratch.next_y);
+        }
+        // Back into the order of the query.
+        for g in 0..n {
+            let s = scratch.index.slot_of(g);
+            scratch.bodies.x[g] = scratch.x[s];
+            scratch.bodies.y[g] = scratch.y[s];
+        }
+    }
+    // Obstacles, walls and the torus, vehicle by vehicle.
+    let bodies = &scratch.bodies;
+    let mut held = vec![([F::ZERO; 2], false); n];
+    let torus = model.world.torus;
+    let (lo, size) = (model.world.min, model.world.size);
+    fill(parallel, &mut held, part, |g, out| {
+        let (mut p, touched) = model.hold([bodies.x[g], bodies.y[g]], bodies.radius[g]);
+        if torus {
+            for k in 0..2 {
+                p[k] = wrap_coordinate(p[k], lo[k], lo[k] + size[k]);
+            }
+        }
+        *out = (p, touched);
+    });
+    counts.vehicle_pairs = pairs;
+    counts.obstacle = first_touches.unwrap_or_else(|| held.iter().filter(|h| h.1).count() as u64);
+    for ((_, _, mut pos), (p, _)) in query.iter_mut().zip(&held) {
+        let pos = pos.bypass_change_detection();
+        pos.x = p[0];
+        pos.y = p[1];
+    }
+}

@@ -1,0 +1,332 @@
+//! Bodies: obstacles hold, avoiders keep clear of them, shadows hide lights, overlaps stay
+//! small, results do not depend on threads or restores, and bad obstacles are refused. The
+//! distances here are computed by the tests' own brute force, apart from the engine's
+//! geometry and neighbour index.
+
+use glam::DVec2;
+use swarm_core::{ObstacleShape, Parallelism, Pose, Simulation};
+use swarm_scenario::Scenario;
+
+use crate::util::{TempDir, load_scenario, scenario_from_text, stderr, swarm};
+
+/// The distance from `p` to segment `ab`.
+fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
+    let e = b - a;
+    let t = ((p - a).dot(e) / e.length_squared()).clamp(0.0, 1.0);
+    (p - (a + t * e)).length()
+}
+
+/// Whether `p` lies inside the closed outline `corners` (crossing count).
+fn inside(p: DVec2, corners: &[DVec2]) -> bool {
+    let mut odd = false;
+    for i in 0..corners.len() {
+        let (a, b) = (corners[i], corners[(i + 1) % corners.len()]);
+        if (a.y > p.y) != (b.y > p.y) && p.x < a.x + (p.y - a.y) / (b.y - a.y) * (b.x - a.x) {
+            odd = !odd;
+        }
+    }
+    odd
+}
+
+/// The distance from `p` to obstacle `o`, negative when `p` is inside it.
+fn signed_distance(p: DVec2, o: &ObstacleShape) -> f64 {
+    match o {
+        ObstacleShape::Circle { center, radius } => (p - *center).length() - radius,
+        ObstacleShape::Segment { a, b } => segment_distance(p, *a, *b),
+        _ => {
+            let c = o.outline().unwrap();
+            let d = (0..c.len())
+                .map(|i| segment_distance(p, c[i], c[(i + 1) % c.len()]))
+                .fold(f64::INFINITY, f64::min);
+            if inside(p, &c) { -d } else { d }
+        }
+    }
+}
+
+/// The clearance of a body of radius `r` at `p`: its distance to the nearest obstacle or
+/// wall minus `r` (negative when they overlap), and whether its centre is inside one.
+fn clearance(s: &Scenario, p: DVec2, r: f64) -> (f64, bool) {
+    let b = &s.config.bounds;
+    let mut gap = [p.x - b.min.x, p.y - b.min.y, b.max.x - p.x, b.max.y - p.y]
+        .into_iter()
+        .fold(f64::INFINITY, f64::min)
+        - r;
+    let mut centre_inside = false;
+    for o in &s.config.bodies.obstacles {
+        let d = signed_distance(p, o);
+        centre_inside |= d < 0.0;
+        gap = gap.min(d - r);
+    }
+    (gap, centre_inside)
+}
+
+/// The largest overlap between any two bodies of radius `r`, by brute force over a grid of
+/// cells, on a torus of `period` or in the plane.
+fn largest_overlap(poses: &[Pose], r: f64, period: Option<f64>) -> f64 {
+    let cell = 2.0 * r;
+    let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
+    for (i, p) in poses.iter().enumerate() {
+        let key = (
+            (p.position.x / cell).floor() as i64,
+            (p.position.y / cell).floor() as i64,
+        );
+        cells.entry(key).or_default().push(i);
+    }
+    let image = |d: f64| match period {
+        Some(l) => d - l * (d / l).round(),
+        None => d,
+    };
+    let n = period.map(|l| (l / cell).floor() as i64);
+    let mut worst: f64 = 0.0;
+    for (i, p) in poses.iter().enumerate() {
+        let (cx, cy) = (
+            (p.position.x / cell).floor() as i64,
+            (p.position.y / cell).floor() as i64,
+        );
+        for dy in -1..=1 {
+            for dx in -1..=1 {
+                let mut key = (cx + dx, cy + dy);
+                if let Some(n) = n {
+                    key = (key.0.rem_euclid(n + 1), key.1.rem_euclid(n + 1));
+                }
+                for &j in cells.get(&key).into_iter().flatten() {
+                    if j <= i {
+                        continue;
+                    }
+                    let q = poses[j].position;
+                    let d = DVec2::new(image(q.x - p.position.x), image(q.y - p.position.y));
+                    worst = worst.max(2.0 * r - d.length());
+                }
+            }
+        }
+    }
+    worst
+}
+
+/// The arena's obstacles and walls with its 100 avoiders alone.
+fn avoiders_in_the_arena() -> Scenario {
+    let text = std::fs::read_to_string(crate::util::scenario("arena.ron")).unwrap();
+    let text: String = text
+        .lines()
+        .filter(|l| !l.contains("kind: \"2b\""))
+        .map(|l| format!("{l}\n"))
+        .collect();
+    scenario_from_text("arena_avoiders.ron", &text)
+}
+
+/// 100 seeded avoiders in the arena, 5,000 steps: no centre ever inside an obstacle, no
+/// body ever into one or through a wall, and at least 95 that never touch one.
+#[test]
+fn obstacles_hold_and_avoiders_keep_clear_of_them() {
+    let s = avoiders_in_the_arena();
+    assert_eq!(s.n_agents, 100);
+    let r = 0.5 * s.config.kinds.0[0].body_diameter;
+    let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+    let mut touched = [false; 100];
+    let mut deepest: f64 = 0.0;
+    let mut contacts = 0;
+    for _ in 0..5000 {
+        sim.tick();
+        contacts += sim.contact_counts().obstacle;
+        for (i, p) in sim.poses().iter().enumerate() {
+            let (gap, centre_inside) = clearance(&s, p.position, r);
+            assert!(!centre_inside, "vehicle {i} inside an obstacle at {p:?}");
+            deepest = deepest.max(-gap);
+            // A body pushed back rests on the surface: within rounding of touching.
+            touched[i] |= gap <= 1e-9;
+        }
+    }
+    let clear = touched.iter().filter(|t| !**t).count();
+    eprintln!(
+        "arena: {clear} of 100 avoiders never touched; deepest overlap {deepest:e}; {contacts} obstacle contacts"
+    );
+    assert!(deepest <= 1e-9, "a body entered an obstacle by {deepest}");
+    assert!(
+        clear >= 95,
+        "only {clear} avoiders never touched an obstacle"
+    );
+}
+
+/// The 2b vehicle of `shadow.ron` faces a light hidden behind a wall and reads exactly 0;
+/// without shadows it would read it. Once past the wall's end it sees the light and turns to
+/// it.
+#[test]
+fn a_light_behind_a_wall_is_unseen_until_the_vehicle_passes_the_wall() {
+    let s = load_scenario("shadow");
+    let light = s.config.sources.0[0].position;
+    let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+    assert_eq!(&sim.readings()[0][..2], &[0.0, 0.0]);
+    let mut lit = s.config.clone();
+    lit.bodies.occlusion = false;
+    let mut unshadowed = Simulation::new(lit, s.initial_state());
+    assert!(unshadowed.readings()[0][0] > 1.0);
+    let mut seen_at = None;
+    let mut nearest = f64::INFINITY;
+    for step in 0..s.steps() {
+        let reading = sim.readings()[0];
+        let pose = sim.poses()[0];
+        if reading[0] > 0.0 || reading[1] > 0.0 {
+            seen_at.get_or_insert((step, pose));
+        } else if seen_at.is_none() {
+            // Still hidden: still heading straight on.
+            assert_eq!(
+                pose.heading, 0.0,
+                "turned at step {step} without seeing the light"
+            );
+        }
+        nearest = nearest.min((pose.position - light).length());
+        sim.tick();
+    }
+    let (step, pose) = seen_at.expect("the light never came into view");
+    eprintln!("shadow: the light came into view at step {step}, at {pose:?}; nearest {nearest}");
+    assert!(pose.position.x > 1.5, "seen too early, from {pose:?}");
+    assert!(nearest < 0.1, "the vehicle came no nearer than {nearest}");
+}
+
+/// A crowd at an area fraction of 0.3 on a torus, and in a walled box: after the first
+/// steps (the random start overlaps deeply), no two bodies overlap by more than 1% of D.
+#[test]
+fn overlaps_stay_under_one_percent_of_a_diameter() {
+    for boundary in ["Torus", "Walls"] {
+        let text = format!(
+            "(steps: 200, seed: 3, world: (min: (x: 0.0, y: 0.0), max: (x: 8.86, y: 8.86), boundary: {boundary}),
+              kinds: [(name: \"wanderer\", sensors: [(position: (x: 0.05, y: 0.0), gain: 0.0)],
+                       wiring: [[0.0, 0.0]], bias: [1.0, 1.0])],
+              noise: (heading: 0.3),
+              vehicles: [(kind: \"wanderer\", count: 3000, region: (min: (x: 0.0, y: 0.0), max: (x: 8.86, y: 8.86)))],
+              contacts: (iterations: 16))"
+        );
+        let s = scenario_from_text("crowd.ron", &text);
+        let period = (boundary == "Torus").then_some(8.86);
+        let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+        let d = 0.1;
+        let initial = largest_overlap(&sim.poses(), 0.05, period);
+        let mut settled: f64 = 0.0;
+        let mut pairs = Vec::new();
+        for step in 0..200 {
+            sim.tick();
+            pairs.push(sim.contact_counts().vehicle_pairs);
+            let worst = largest_overlap(&sim.poses(), 0.05, period);
+            if step >= 30 {
+                settled = settled.max(worst);
+            }
+        }
+        eprintln!(
+            "{boundary}: largest overlap at the start {:.3} D, after step 30 {:.5} D; pairs in contact {} at step 0, {} at the end",
+            initial / d,
+            settled / d,
+            pairs[0],
+            pairs[199]
+        );
+        assert!(settled <= 0.01 * d, "{boundary}: {settled} overlap");
+        assert!(pairs[0] > pairs[199], "contacts did not resolve");
+    }
+}
+
+/// Every new scenario gives the same poses on one thread and on the pool, and a simulation
+/// restored from a snapshot halfway continues bit for bit.
+#[test]
+fn bodies_do_not_depend_on_threads_or_restores() {
+    let crowd = {
+        let text = std::fs::read_to_string(crate::util::scenario("crowd_1m.ron")).unwrap();
+        let text = text
+            .replace("count: 1000000", "count: 20000")
+            .replace("161.8", "22.88");
+        scenario_from_text("crowd_20k.ron", &text)
+    };
+    for (name, s) in [
+        ("arena", load_scenario("arena")),
+        ("shadow", load_scenario("shadow")),
+        ("crowd", crowd),
+    ] {
+        let run = |par: Parallelism, restore_at: Option<u64>| {
+            let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+            sim.set_parallelism(par);
+            for step in 0..60 {
+                if restore_at == Some(step) {
+                    let state = sim.snapshot();
+                    sim = Simulation::new(s.config.clone(), state);
+                    sim.set_parallelism(par);
+                }
+                sim.tick();
+            }
+            sim.poses()
+        };
+        let serial = run(Parallelism::Serial, None);
+        assert_eq!(serial, run(Parallelism::Parallel, None), "{name}: threads");
+        assert_eq!(
+            serial,
+            run(Parallelism::Serial, Some(25)),
+            "{name}: restore"
+        );
+    }
+}
+
+/// Malformed obstacles, and vehicles placed in them, exit 2 with the file and field path.
+#[test]
+fn bad_obstacles_and_placements_exit_2_naming_the_field() {
+    let dir = TempDir::new("bodies");
+    let cases = [
+        (
+            "obstacles: [Polygon(points: [(x: 0.0, y: 0.0), (x: 1.0, y: 1.0), (x: 0.5, y: 0.5)])]",
+            "obstacles[0]: the polygon has zero area",
+        ),
+        (
+            "obstacles: [Polygon(points: [(x: 0.0, y: 0.0), (x: 2.0, y: 2.0), (x: 2.0, y: 0.0), (x: 0.0, y: 1.0)])]",
+            "obstacles[0]: the polygon is not simple",
+        ),
+        (
+            "obstacles: [Circle(center: (x: 1.0, y: 1.0), radius: -0.5)]",
+            "obstacles[0].radius: -0.5 must be positive",
+        ),
+        (
+            "obstacles: [Segment(a: (x: 1.0, y: 1.0), b: (x: 1.0, y: 1.0))]",
+            "obstacles[0]: a segment's two ends must differ",
+        ),
+        (
+            "obstacles: [Box(min: (x: 1.0, y: 1.0), max: (x: 0.5, y: 2.0))]",
+            "obstacles[0]: max must be greater than min",
+        ),
+        (
+            "obstacles: [Circle(center: (x: 1.0, y: 1.0), radius: 0.3)], vehicles: [(kind: \"2a\", pose: (x: 1.1, y: 1.0, theta: 0.0))]",
+            "vehicles[0].pose: the vehicle's body would start inside obstacle 0",
+        ),
+        (
+            "obstacles: [Box(min: (x: -1.0, y: -1.0), max: (x: 3.0, y: 3.0))], vehicles: [(kind: \"2a\", count: 3, region: (min: (x: 0.5, y: 0.5), max: (x: 1.5, y: 1.5)))]",
+            "vehicles[0]: vehicle 0 of the group (id 0) found no spot clear of the obstacles in 1000 draws",
+        ),
+        (
+            "occlusion: true",
+            "occlusion: shadows need obstacles to cast them",
+        ),
+        (
+            "contacts: (iterations: 0)",
+            "contacts.iterations: 0 is not between 1 and 64",
+        ),
+    ];
+    for (i, (extra, want)) in cases.iter().enumerate() {
+        let vehicles = if extra.contains("vehicles:") {
+            String::new()
+        } else {
+            "vehicles: [(kind: \"2a\", pose: (x: 0.2, y: 0.2, theta: 0.0))],".to_string()
+        };
+        let text = format!("(steps: 5, seed: 1, {vehicles} {extra})");
+        let path = dir.write(&format!("bad{i}.ron"), &text);
+        let out = swarm([
+            "run".as_ref(),
+            path.as_os_str(),
+            "--out".as_ref(),
+            dir.join(&format!("out{i}")).as_os_str(),
+        ]);
+        let err = stderr(&out);
+        assert_eq!(out.status.code(), Some(2), "{text}: {err}");
+        assert!(
+            err.contains(path.to_str().unwrap()) && err.contains(want),
+            "{text}:\n{err}\nwants {want}"
+        );
+        assert!(
+            !dir.join(&format!("out{i}")).exists(),
+            "{text}: wrote output"
+        );
+    }
+}
