@@ -330,3 +330,34 @@ fn bad_obstacles_and_placements_exit_2_naming_the_field() {
         );
     }
 }
+
+/// Frames draw obstacles in grey under the vehicles: the centre of a box and of a disc are
+/// the obstacle grey, the open floor is not.
+#[test]
+fn frames_draw_the_obstacles() {
+    let dir = TempDir::new("bodies-frames");
+    let path = dir.write(
+        "walls.ron",
+        "(steps: 1, seed: 1, world: (min: (x: 0.0, y: 0.0), max: (x: 2.0, y: 2.0), boundary: Walls),
+          obstacles: [Box(min: (x: 0.2, y: 0.2), max: (x: 0.8, y: 0.8)), Circle(center: (x: 1.5, y: 1.5), radius: 0.3)],
+          vehicles: [(kind: \"avoider\", pose: (x: 1.5, y: 0.5, theta: 0.0))],
+          render: (width: 200, height: 200, decorations: false))",
+    );
+    let out = dir.join("out");
+    let run = swarm([
+        "run".as_ref(),
+        path.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "-q".as_ref(),
+    ]);
+    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+    let frame = image::open(out.join("frames/frame_000001.png"))
+        .unwrap()
+        .to_rgb8();
+    let grey = [150, 150, 150];
+    // World (0.5, 0.5) and (1.5, 1.5) in a 200-pixel frame of the 2 × 2 world, y up.
+    assert_eq!(frame.get_pixel(50, 150).0, grey, "the box");
+    assert_eq!(frame.get_pixel(150, 50).0, grey, "the disc");
+    assert_ne!(frame.get_pixel(50, 50).0, grey, "the floor");
+}

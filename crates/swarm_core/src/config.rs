@@ -7,11 +7,11 @@ use bevy_ecs::resource::Resource;
 use glam::DVec2;
 use serde::{Deserialize, Serialize};
 
-use crate::bodies::{BodySettings, Proximity};
 use crate::bounds::WorldBounds;
 use crate::components::{MAX_SENSORS, N_MOTORS};
 use crate::field::{FieldShape, Modality, Source};
 use crate::lanes::Real;
+use crate::obstacles::ObstacleShape;
 
 /// Everything that does not change while the simulation runs (unless a system of yours
 /// changes it).
@@ -382,4 +382,46 @@ pub enum NoiseDistribution {
     Gaussian,
     /// Uniform on [−scale, scale).
     Uniform,
+}
+
+/// How vehicle bodies interact, and the obstacles of the world.
+#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
+pub struct BodySettings {
+    /// Vehicle–vehicle contacts; `None` lets vehicles pass through each other (the seed's
+    /// world).
+    #[serde(default)]
+    pub contacts: Option<ContactSettings>,
+    /// The static obstacles, in id order.
+    #[serde(default)]
+    pub obstacles: Vec<ObstacleShape>,
+    /// Whether obstacles cast shadows: a sensor of a field only senses a source when no
+    /// obstacle cuts the segment from the sensor to the source.
+    #[serde(default)]
+    pub occlusion: bool,
+}
+
+/// Settings of vehicle–vehicle contacts.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContactSettings {
+    /// Rounds of overlap resolution per step.
+    pub iterations: u32,
+}
+
+impl Default for ContactSettings {
+    fn default() -> Self {
+        ContactSettings { iterations: 4 }
+    }
+}
+
+/// An infrared distance sensor: it reads how near the first obstacle, wall or other
+/// vehicle's body is along a ray from the sensor.
+///
+/// The reading is `1 − t / range` for a hit at distance `t` along the ray (1 at contact),
+/// and 0 when nothing is within `range`; the sensor's gain multiplies it, as for any sensor.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Proximity {
+    /// The ray's direction in the body frame, radians counter-clockwise from forward.
+    pub direction: f64,
+    /// How far the sensor sees, positive.
+    pub range: f64,
 }

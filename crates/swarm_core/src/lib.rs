@@ -45,6 +45,7 @@
 //!     mutual: MutualSettings::default(),
 //!     noise: NoiseSettings::default(),
 //!     precision: Precision::F32,
+//!     bodies: Default::default(),
 //! };
 //! let start = |x| (AgentBody::Vehicle(KindIndex(0)), Pose { position: DVec2::new(x, 0.5), heading: 0.0 });
 //! let mut sim = Simulation::new(config, SimState::numbered(0, [start(0.5), start(1.5)]));
@@ -83,15 +84,13 @@ pub mod lanes;
 mod model;
 mod mutual;
 mod noise;
+mod obstacles;
 mod parallel;
 mod phases;
 mod schedule;
 mod sim;
 
-pub use bodies::{
-    BodyModel, BodySettings, ContactCounts, ContactSettings, IndexWanted, NeighbourIndex, Obstacle,
-    ObstacleError, ObstacleId, ObstacleShape, Proximity,
-};
+pub use bodies::{BodyModel, ContactCounts, IndexWanted, NeighbourIndex, Obstacle, ObstacleId};
 pub use bounds::{Boundary, WorldBounds};
 pub use components::{
     ActiveWindow, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS,
@@ -99,9 +98,10 @@ pub use components::{
 };
 pub use components::{AgentBody, NextAgentId};
 pub use config::{
-    Connection, Controller, Emission, Integrator, MotorLimits, MutualMethod, MutualSettings,
-    NoiseDistribution, NoiseSettings, Precision, Response, SensorSpec, SimClock, SimConfig,
-    Sources, TurnLaw, VehicleKindError, VehicleKinds, VehicleParams,
+    BodySettings, Connection, ContactSettings, Controller, Emission, Integrator, MotorLimits,
+    MutualMethod, MutualSettings, NoiseDistribution, NoiseSettings, Precision, Proximity, Response,
+    SensorSpec, SimClock, SimConfig, Sources, TurnLaw, VehicleKindError, VehicleKinds,
+    VehicleParams,
 };
 pub use delay::{DelayLines, DelayState};
 pub use extract::Extracted;
@@ -110,6 +110,7 @@ pub use lanes::{Real, SimdChoice, SimdPath, SimdPathError};
 pub use model::{ActiveField, Model};
 pub use mutual::{EmissionGroup, Emitter, GRID_THRESHOLD, GaussianGrid, GridCost, MutualField};
 pub use noise::{HEADING_PAIR, normal_pair, splitmix64, step_key, uniform_pair};
+pub use obstacles::{ObstacleError, ObstacleShape};
 pub use parallel::{MUTUAL_PARALLEL_THRESHOLD, PARALLEL_THRESHOLD, Parallelism, init_compute_pool};
 pub use phases::{KeepSignals, PhaseMode};
 pub use schedule::{ExtractSchedule, SimSystems, TickSchedule};

@@ -6,8 +6,7 @@ use bevy_ecs::system::ScheduleSystem;
 use serde::{Deserialize, Serialize};
 
 use crate::bodies::{
-    BodyModel, BodyScratch, BodySettings, ContactCounts, IndexWanted, NeighbourIndex, Obstacle,
-    ObstacleError, ObstacleId, ObstacleShape,
+    BodyModel, BodyScratch, ContactCounts, IndexWanted, NeighbourIndex, Obstacle, ObstacleId,
 };
 use crate::bounds::WorldBounds;
 use crate::components::{
@@ -15,6 +14,7 @@ use crate::components::{
     MAX_SENSORS, N_MOTORS, NextAgentId, Pose, Position, SensorReadings, SourceField, SourceId,
     WheelSpeeds,
 };
+use crate::config::BodySettings;
 use crate::config::{
     Controller, NoiseSettings, Precision, SimClock, SimConfig, Sources, VehicleKindError,
     VehicleKinds,
@@ -25,6 +25,7 @@ use crate::field::{Modality, Motion, Source};
 use crate::lanes::{Real, SimdChoice, SimdPath};
 use crate::model::{ActiveField, Model, SourceScratch};
 use crate::mutual::MutualField;
+use crate::obstacles::{ObstacleError, ObstacleShape};
 use crate::parallel::Parallelism;
 use crate::phases::{KeepSignals, PhaseMode};
 use crate::schedule::{
@@ -207,6 +208,7 @@ impl std::error::Error for DriveError {}
 ///     mutual: MutualSettings::default(),
 ///     noise: NoiseSettings::default(),
 ///     precision: Precision::F64,
+///     bodies: Default::default(),
 /// };
 /// let start = Pose { position: DVec2::splat(0.5), heading: 0.0 };
 /// let state = SimState::numbered(0, [(AgentBody::Vehicle(KindIndex(0)), start)]);

@@ -29,6 +29,10 @@ pub const TRAIL: Rgb = Rgb([40, 40, 40]);
 pub const INK: Rgb = Rgb([30, 30, 30]);
 /// Source markers.
 pub const SOURCE_FILL: Rgb = Rgb([255, 200, 40]);
+/// The fill of obstacles.
+pub const OBSTACLE: Rgb = Rgb([150, 150, 150]);
+/// The outline of obstacles, and thin walls.
+pub const OBSTACLE_EDGE: Rgb = Rgb([90, 90, 90]);
 
 /// Ten evenly spaced stops of a perceptually uniform blue–green–yellow map (viridis), which
 /// contains no red.

@@ -187,6 +187,7 @@ impl Renderer {
             view,
             bounds: config.bounds,
             sources: &fixed,
+            obstacles: &config.bodies.obstacles,
             heatmap: settings.heatmap,
             starts: &starts,
             title: decorations.then_some(settings.title.as_str()),

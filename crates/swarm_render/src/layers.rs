@@ -1,8 +1,8 @@
 //! The static layer, drawn once per image size: background, heat map, contour lines of the
-//! field, source markers, start markers and axes.
+//! field, obstacles, source markers, start markers and axes.
 
 use glam::DVec2;
-use swarm_core::{Source, WorldBounds, field_at};
+use swarm_core::{ObstacleShape, Source, WorldBounds, field_at};
 use tiny_skia::{Color, FillRule, Paint, PathBuilder, Pixmap, Stroke, Transform};
 
 use crate::canvas::Canvas;
@@ -127,6 +127,78 @@ impl FieldGrid {
     }
 }
 
+/// Obstacles in grey: closed shapes filled with a darker outline, segments as lines at least
+/// two pixels wide.
+fn draw_obstacles(pixmap: &mut Pixmap, view: &Viewport, obstacles: &[ObstacleShape]) {
+    let outline = Stroke {
+        width: 1.2,
+        ..Stroke::default()
+    };
+    for o in obstacles {
+        let mut path = PathBuilder::new();
+        let closed = match o {
+            ObstacleShape::Circle { center, radius } => {
+                let p = view.to_pixel(*center);
+                let r = (*radius * view.scale().abs()).max(DVec2::splat(0.5));
+                if let Some(oval) = tiny_skia::Rect::from_ltrb(
+                    (p.x - r.x) as f32,
+                    (p.y - r.y) as f32,
+                    (p.x + r.x) as f32,
+                    (p.y + r.y) as f32,
+                ) {
+                    path.push_oval(oval);
+                }
+                true
+            }
+            _ => {
+                let points = o.outline().unwrap_or_default();
+                for (i, q) in points.iter().enumerate() {
+                    let p = view.to_pixel(*q);
+                    if i == 0 {
+                        path.move_to(p.x as f32, p.y as f32);
+                    } else {
+                        path.line_to(p.x as f32, p.y as f32);
+                    }
+                }
+                let closed = !matches!(o, ObstacleShape::Segment { .. });
+                if closed {
+                    path.close();
+                }
+                closed
+            }
+        };
+        let Some(path) = path.finish() else { continue };
+        if closed {
+            pixmap.fill_path(
+                &path,
+                &paint(color::OBSTACLE, 255),
+                FillRule::EvenOdd,
+                Transform::identity(),
+                None,
+            );
+            pixmap.stroke_path(
+                &path,
+                &paint(color::OBSTACLE_EDGE, 255),
+                &outline,
+                Transform::identity(),
+                None,
+            );
+        } else {
+            let wall = Stroke {
+                width: 2.0,
+                ..Stroke::default()
+            };
+            pixmap.stroke_path(
+                &path,
+                &paint(color::OBSTACLE_EDGE, 255),
+                &wall,
+                Transform::identity(),
+                None,
+            );
+        }
+    }
+}
+
 fn paint(c: Rgb, alpha: u8) -> Paint<'static> {
     let mut paint = Paint::default();
     paint.set_color_rgba8(c.0[0], c.0[1], c.0[2], alpha);
@@ -143,6 +215,8 @@ pub struct StaticLayerSpec<'a> {
     pub bounds: WorldBounds,
     /// The sources.
     pub sources: &'a [Source],
+    /// The obstacles, drawn in grey over the field and under everything else.
+    pub obstacles: &'a [ObstacleShape],
     /// A heat map of the field under the contours.
     pub heatmap: bool,
     /// Start positions to mark, in world units.
@@ -203,6 +277,7 @@ pub fn static_layer(spec: &StaticLayerSpec<'_>) -> Canvas {
                 }
             }
         }
+        draw_obstacles(&mut pixmap, view, spec.obstacles);
         let marker = (f64::from(w.min(h)) / 90.0).clamp(2.5, 8.0) as f32;
         for src in spec.sources {
             let p = view.to_pixel(src.position);

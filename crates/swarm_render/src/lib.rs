@@ -22,6 +22,7 @@
 //!     mutual: MutualSettings::default(),
 //!     noise: NoiseSettings::default(),
 //!     precision: Precision::F64,
+//!     bodies: Default::default(),
 //! };
 //! let body = AgentBody::Vehicle(KindIndex(0));
 //! let start = [Pose { position: DVec2::splat(0.5), heading: 0.0 }];

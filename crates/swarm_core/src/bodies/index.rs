@@ -240,11 +240,39 @@ impl<F: Real> NeighbourIndex<F> {
     }
 
     /// The cell coordinate of `v` along axis `k`, unclamped.
-    #[inline]
+    #[inline(always)]
     fn coordinate(&self, v: F, k: usize) -> i64 {
-        let c = ((v - self.origin[k]).to_f64() * self.inverse[k]).floor();
         // Far outside any grid (or NaN): clamp before the cast.
-        c.clamp(-1e15, 1e15) as i64
+        let c = ((v - self.origin[k]).to_f64() * self.inverse[k]).clamp(-1e15, 1e15);
+        // The floor, without a call: truncate, then step down for negative fractions.
+        let t = c as i64;
+        if (t as f64) > c { t - 1 } else { t }
+    }
+
+    /// The cells along axis `k` that `[lo, hi]` overlaps, in order, wrapped on a torus, into
+    /// `out`; returns how many, or `None` when there are more than `out` holds.
+    #[inline(always)]
+    fn axis_list(&self, lo: F, hi: F, k: usize, out: &mut [usize; 8]) -> Option<usize> {
+        let d = self.dims[k] as i64;
+        let (mut a, mut b) = (self.coordinate(lo, k), self.coordinate(hi, k));
+        if self.torus.is_some() {
+            if b - a + 1 >= d {
+                (a, b) = (0, d - 1);
+            }
+        } else {
+            (a, b) = (a.max(0), b.min(d - 1));
+        }
+        if b < a {
+            return Some(0);
+        }
+        let n = (b - a + 1) as usize;
+        if n > out.len() {
+            return None;
+        }
+        for (i, slot) in out.iter_mut().take(n).enumerate() {
+            *slot = (a + i as i64).rem_euclid(d) as usize;
+        }
+        Some(n)
     }
 
     #[inline]
@@ -292,17 +320,32 @@ impl<F: Real> NeighbourIndex<F> {
         f: &mut impl FnMut(usize, F, F),
     ) {
         let torus = self.torus;
+        let mut cell = |c: usize| {
+            for j in self.start[c] as usize..self.start[c + 1] as usize {
+                let (mut dx, mut dy) = (x[j] - p[0], y[j] - p[1]);
+                if let Some((size, half)) = torus {
+                    dx = near_image(dx, size[0], half[0]);
+                    dy = near_image(dy, size[1], half[1]);
+                }
+                f(j, dx, dy);
+            }
+        };
+        let (mut xs, mut ys) = ([0usize; 8], [0usize; 8]);
+        if let (Some(nx), Some(ny)) = (
+            self.axis_list(p[0] - reach, p[0] + reach, 0, &mut xs),
+            self.axis_list(p[1] - reach, p[1] + reach, 1, &mut ys),
+        ) {
+            // The common case, a few cells a side, in plain loops.
+            for &cy in &ys[..ny] {
+                for &cx in &xs[..nx] {
+                    cell(cy * self.dims[0] + cx);
+                }
+            }
+            return;
+        }
         self.axis_cells(p[1] - reach, p[1] + reach, 1, |cy| {
             self.axis_cells(p[0] - reach, p[0] + reach, 0, |cx| {
-                let c = cy * self.dims[0] + cx;
-                for j in self.start[c] as usize..self.start[c + 1] as usize {
-                    let (mut dx, mut dy) = (x[j] - p[0], y[j] - p[1]);
-                    if let Some((size, half)) = torus {
-                        dx = near_image(dx, size[0], half[0]);
-                        dy = near_image(dy, size[1], half[1]);
-                    }
-                    f(j, dx, dy);
-                }
+                cell(cy * self.dims[0] + cx)
             });
         });
     }

@@ -27,65 +27,20 @@
 //! of both. Under [`crate::Boundary::Walls`] the world's edges hold the same way: every
 //! centre stays at least its radius inside. On a torus, positions pushed over an edge wrap.
 
-mod geometry;
 mod index;
 
 use bevy_ecs::prelude::*;
-use serde::{Deserialize, Serialize};
 
-pub use geometry::{ObstacleError, ObstacleShape};
 pub use index::NeighbourIndex;
 
-pub(crate) use geometry::Prim;
 pub(crate) use index::{Bodies, IndexWorld};
 
 use crate::bounds::{Boundary, WorldBounds, wrap_coordinate};
 use crate::components::{AgentId, HeadingTrig, KindIndex, Position};
-use crate::config::VehicleKinds;
+use crate::config::{BodySettings, ContactSettings, VehicleKinds};
 use crate::lanes::Real;
+use crate::obstacles::{ObstacleShape, Prim};
 use crate::parallel::Parallelism;
-
-/// How vehicle bodies interact, and the obstacles of the world.
-#[derive(Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
-pub struct BodySettings {
-    /// Vehicle–vehicle contacts; `None` lets vehicles pass through each other (the seed's
-    /// world).
-    #[serde(default)]
-    pub contacts: Option<ContactSettings>,
-    /// The static obstacles, in id order.
-    #[serde(default)]
-    pub obstacles: Vec<ObstacleShape>,
-    /// Whether obstacles cast shadows: a sensor of a field only senses a source when no
-    /// obstacle cuts the segment from the sensor to the source.
-    #[serde(default)]
-    pub occlusion: bool,
-}
-
-/// Settings of vehicle–vehicle contacts.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct ContactSettings {
-    /// Rounds of overlap resolution per step.
-    pub iterations: u32,
-}
-
-impl Default for ContactSettings {
-    fn default() -> Self {
-        ContactSettings { iterations: 4 }
-    }
-}
-
-/// An infrared distance sensor: it reads how near the first obstacle, wall or other
-/// vehicle's body is along a ray from the sensor.
-///
-/// The reading is `1 − t / range` for a hit at distance `t` along the ray (1 at contact),
-/// and 0 when nothing is within `range`; the sensor's gain multiplies it, as for any sensor.
-#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
-pub struct Proximity {
-    /// The ray's direction in the body frame, radians counter-clockwise from forward.
-    pub direction: f64,
-    /// How far the sensor sees, positive.
-    pub range: f64,
-}
 
 /// A static obstacle's place in scenario order.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -550,9 +505,9 @@ pub(crate) fn resolve_contacts<F: Real>(
         let (radii, ids) = index.radii_ids();
         let reach = index.max_radius();
         let half = F::from_f64(0.5);
+        let mut moves = vec![([F::ZERO; 2], 0u32); n];
         for round in 0..contacts.iterations {
             let (x, y) = (&scratch.x, &scratch.y);
-            let mut moves = vec![([F::ZERO; 2], 0u32); n];
             fill(parallel, &mut moves, part, |i, out| {
                 let p = [x[i], y[i]];
                 let ri = radii[i];

@@ -545,7 +545,7 @@ mod tests {
             ),
             (
                 ObstacleShape::Polygon {
-                    points: vec![p(0.0, 0.0), p(1.0, 1.0), p(1.0, 0.0), p(0.0, 1.0)],
+                    points: vec![p(0.0, 0.0), p(2.0, 2.0), p(2.0, 0.0), p(0.0, 1.0)],
                 },
                 ObstacleError::SelfIntersecting {
                     first: 0,
@@ -573,7 +573,7 @@ mod tests {
     #[test]
     fn inside_and_closest_points_of_a_rectangle() {
         let prim = Prim::<f64>::compile(&square());
-        let (q, inside) = prim.closest([1.1, 1.0]);
+        let (q, inside) = prim.closest([1.1, 1.1]);
         assert!(inside);
         assert_eq!(q, [1.1, 1.25]);
         let (q, inside) = prim.closest([2.0, 1.0]);
