@@ -262,7 +262,8 @@ fn bodies_do_not_depend_on_threads_or_restores() {
     }
 }
 
-/// Malformed obstacles, and vehicles placed in them, exit 2 with the file and field path.
+/// Malformed obstacles and sensors, and vehicles placed in obstacles, exit 2 with the file
+/// and field path.
 #[test]
 fn bad_obstacles_and_placements_exit_2_naming_the_field() {
     let dir = TempDir::new("bodies");
@@ -302,6 +303,14 @@ fn bad_obstacles_and_placements_exit_2_naming_the_field() {
         (
             "contacts: (iterations: 0)",
             "contacts.iterations: 0 is not between 1 and 64",
+        ),
+        (
+            "kinds: [(name: \"far\", sensors: [(position: (x: 0.05, y: 0.0), gain: 1.0, modality: Proximity(range: 5.0))], wiring: [[1.0, 1.0]])], vehicles: [(kind: \"far\", pose: (x: 1.0, y: 1.0, theta: 0.0))]",
+            "kinds[0].sensors[0].modality.range: 5 is more than the world's larger side, 2",
+        ),
+        (
+            "kinds: [(name: \"aimed\", sensors: [(position: (x: 0.05, y: 0.0), gain: 1.0, direction: 0.5)], wiring: [[1.0, 1.0]])], vehicles: [(kind: \"aimed\", pose: (x: 1.0, y: 1.0, theta: 0.0))]",
+            "kinds[0].sensors[0].direction: a direction belongs to a proximity sensor",
         ),
     ];
     for (i, (extra, want)) in cases.iter().enumerate() {
@@ -360,4 +369,68 @@ fn frames_draw_the_obstacles() {
     assert_eq!(frame.get_pixel(50, 150).0, grey, "the box");
     assert_eq!(frame.get_pixel(150, 50).0, grey, "the disc");
     assert_ne!(frame.get_pixel(50, 50).0, grey, "the floor");
+}
+
+/// `run.json` sums the contacts of every step, and a run killed after a checkpoint and
+/// resumed sums the same as one that ran through.
+#[test]
+fn run_json_counts_contacts_through_a_resume() {
+    let dir = TempDir::new("bodies-contacts");
+    let args = |out: &std::path::Path, extra: &[&str]| {
+        let mut a: Vec<String> = [
+            "run",
+            crate::util::scenario("arena.ron").to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--steps",
+            "12000",
+            "--record-every",
+            "1000",
+            "-q",
+        ]
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+        a.extend(extra.iter().map(|s| s.to_string()));
+        a
+    };
+    let whole = dir.join("whole");
+    crate::util::swarm_ok(args(&whole, &[]));
+    let read = |out: &std::path::Path| -> serde_json::Value {
+        serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap()
+    };
+    let totals = read(&whole)["contacts"].clone();
+
+    // The same sums from the library, over the first 300 steps, against a short run.
+    let s = load_scenario("arena");
+    let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+    let (mut pairs, mut obstacle) = (0, 0);
+    for _ in 0..300 {
+        sim.tick();
+        pairs += sim.contact_counts().vehicle_pairs;
+        obstacle += sim.contact_counts().obstacle;
+    }
+    let short = dir.join("short");
+    let mut short_args = args(&short, &[]);
+    short_args[5] = "300".to_string();
+    crate::util::swarm_ok(short_args);
+    assert_eq!(read(&short)["contacts"]["vehicle_pairs"], pairs);
+    assert_eq!(read(&short)["contacts"]["obstacle"], obstacle);
+    assert!(pairs > 0, "no vehicle contacts in 300 steps of the arena");
+
+    let cut = dir.join("cut");
+    let mut child = crate::util::spawn(args(&cut, &["--checkpoint-every", "1000"]));
+    let checkpoint = cut.join("checkpoint.bin");
+    crate::util::wait_until("a checkpoint", || checkpoint.exists());
+    crate::util::kill(&child, "-KILL");
+    let _ = child.wait();
+    assert_eq!(
+        read(&cut)["status"],
+        "running",
+        "the run ended before it was killed"
+    );
+    crate::util::swarm_ok(["resume", cut.to_str().unwrap(), "-q"]);
+    assert_eq!(read(&cut)["status"], "complete");
+    assert_eq!(read(&cut)["contacts"], totals, "resumed sums differ");
+    eprintln!("arena, 12,000 steps: contacts {totals}");
 }

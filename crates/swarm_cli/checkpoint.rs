@@ -20,7 +20,7 @@ const MAGIC: &[u8; 8] = b"SWARMCKP";
 const MAX_CHECKPOINT_BYTES: u64 = 64 << 30;
 
 /// The format version; a checkpoint of another version is refused.
-pub const FORMAT_VERSION: u32 = 4;
+pub const FORMAT_VERSION: u32 = 5;
 
 /// The effective settings of a run: everything the original command decided.
 #[derive(Clone, Debug, Serialize, Deserialize)]
@@ -72,6 +72,8 @@ pub struct Checkpoint {
     pub simulate_seconds: f64,
     /// When the run started, in seconds since the Unix epoch.
     pub started_unix: f64,
+    /// Contacts summed up to the checkpoint, when the scenario resolves bodies.
+    pub contacts: Option<swarm_study::ContactTotals>,
 }
 
 fn sha256(bytes: &[u8]) -> [u8; 32] {
@@ -158,6 +160,10 @@ mod tests {
             frames: None,
             simulate_seconds: 0.5,
             started_unix: 1.0,
+            contacts: Some(swarm_study::ContactTotals {
+                vehicle_pairs: 3,
+                obstacle: 1,
+            }),
         }
     }
 

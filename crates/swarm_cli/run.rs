@@ -9,8 +9,8 @@ use anyhow::{Context, Result, bail};
 use swarm_core::Simulation;
 use swarm_scenario::{Limits, Scenario};
 use swarm_study::{
-    DirKind, FramesInfo, Manifest, RunDir, RunStatus, Settings, Timings, TrajectoryWriter,
-    sha256_hex, unix_now, write_atomic,
+    ContactTotals, DirKind, FramesInfo, Manifest, RunDir, RunStatus, Settings, Timings,
+    TrajectoryWriter, sha256_hex, unix_now, write_atomic,
 };
 
 use crate::checkpoint::{Checkpoint, RunPlan};
@@ -477,6 +477,7 @@ pub(crate) fn execute(job: Job<'_>) -> Result<ExitCode> {
         }),
         step: job.resume.as_ref().map_or(0, |c| c.state.step),
         error: None,
+        contacts: None,
         timings: Timings {
             started_unix,
             ..Timings::default()
@@ -507,6 +508,8 @@ struct Running<'a> {
     frames: Option<FrameWriter>,
     /// Seconds spent stepping, over every session of the run.
     simulate_seconds: f64,
+    /// Contacts summed over every session of the run, when bodies are resolved.
+    contacts: Option<ContactTotals>,
     /// The poses of the last step copied out, reused from step to step.
     poses: Vec<swarm_core::Pose>,
     run_id: String,
@@ -529,6 +532,13 @@ impl<'a> Running<'a> {
             .collect();
         let trajectory_path = plan.out_dir.join(plan.trajectory_format.file_name());
         let mut poses = Vec::new();
+        let bodies_resolve = {
+            let b = &scenario.config.bodies;
+            b.contacts.is_some()
+                || !b.obstacles.is_empty()
+                || scenario.config.bounds.boundary == swarm_core::Boundary::Walls
+        };
+        let mut contacts = bodies_resolve.then(ContactTotals::default);
         let (sim, trajectory, frames, simulate_seconds) = match resume {
             None => {
                 let mut sim = Simulation::new(scenario.config.clone(), initial);
@@ -563,6 +573,10 @@ impl<'a> Running<'a> {
                     .map(|a| a.pose)
                     .collect();
                 drop(initial);
+                if contacts.is_some() != ck.contacts.is_some() {
+                    bail!("the checkpoint's contact counts do not match its scenario");
+                }
+                contacts = ck.contacts;
                 let sim = Simulation::try_new(scenario.config.clone(), ck.state)
                     .context("the checkpoint's state does not fit its scenario")?;
                 let trajectory = TrajectoryWriter::resume(
@@ -593,6 +607,7 @@ impl<'a> Running<'a> {
             trajectory,
             frames,
             simulate_seconds,
+            contacts,
             poses,
             run_id: manifest.run_id.clone(),
             scenario_sha256: job.scenario_sha256.clone(),
@@ -605,6 +620,11 @@ impl<'a> Running<'a> {
         let t = Instant::now();
         self.sim.tick();
         self.simulate_seconds += t.elapsed().as_secs_f64();
+        if let Some(total) = &mut self.contacts {
+            let counts = self.sim.contact_counts();
+            total.vehicle_pairs += counts.vehicle_pairs;
+            total.obstacle += counts.obstacle;
+        }
         let last = step == self.plan.steps;
         let record = step.is_multiple_of(self.plan.record_every) || last;
         if record || self.frames.is_some() {
@@ -637,6 +657,7 @@ impl<'a> Running<'a> {
             frames,
             simulate_seconds: self.simulate_seconds,
             started_unix: self.started_unix,
+            contacts: self.contacts,
         }
         .write(&self.plan.out_dir)
     }
@@ -726,6 +747,7 @@ fn simulate(mut job: Job<'_>, manifest: &mut Manifest, stop: &StopSignal) -> Res
     }
     let done = run.sim.step();
     let simulate_seconds = run.simulate_seconds;
+    manifest.contacts = run.contacts;
     let (frames_written, interrupted) = run.finish(interrupted, stop, threads)?;
     if let Some(info) = &mut manifest.frames {
         info.count = frames_written;

@@ -370,10 +370,17 @@ fn sensor_proximity(
     ck: &Checker<'_>,
     at: &str,
     s: &crate::raw::RawSensor,
+    max_range: f64,
 ) -> Result<Option<swarm_core::Proximity>, ScenarioError> {
     match s.modality {
         crate::raw::RawSensorModality::Proximity { range } => {
             let range = ck.positive(&format!("{at}.modality.range"), range)?;
+            if range > max_range {
+                return Err(ck.err(
+                    format!("{at}.modality.range"),
+                    format!("{range} is more than the world's larger side, {max_range}"),
+                ));
+            }
             let direction = ck.finite(&format!("{at}.direction"), s.direction.unwrap_or(0.0))?;
             Ok(Some(swarm_core::Proximity { direction, range }))
         }
@@ -557,6 +564,9 @@ fn check_sources(ck: &Checker<'_>, raw: &RawScenario) -> Result<Vec<Source>, Sce
 
 /// The entry limits of `vehicles` and `kinds`, and every custom kind, each named once.
 fn check_kinds(ck: &Checker<'_>, raw: &RawScenario) -> Result<Vec<VehicleParams>, ScenarioError> {
+    // The world is checked first: its size is finite and positive. A proximity ray reaches
+    // no farther than its larger side.
+    let max_range = (raw.world.max.x - raw.world.min.x).max(raw.world.max.y - raw.world.min.y);
     if raw.vehicles.is_empty() {
         return Err(ck.err("vehicles", "the scenario has no vehicles"));
     }
@@ -574,7 +584,7 @@ fn check_kinds(ck: &Checker<'_>, raw: &RawScenario) -> Result<Vec<VehicleParams>
     }
     let mut custom: Vec<VehicleParams> = Vec::with_capacity(raw.kinds.len());
     for (i, k) in raw.kinds.iter().enumerate() {
-        let params = custom_kind(ck, &format!("kinds[{i}]"), k)?;
+        let params = custom_kind(ck, &format!("kinds[{i}]"), k, max_range)?;
         if custom.iter().any(|c| c.name == params.name) {
             return Err(ck.err(
                 format!("kinds[{i}].name"),
@@ -1000,7 +1010,12 @@ fn check_response(ck: &Checker<'_>, at: &str, r: Response) -> Result<Response, S
 }
 
 /// A kind spelled out in full, checked: the wiring is sensors × motors.
-fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams, ScenarioError> {
+fn custom_kind(
+    ck: &Checker<'_>,
+    at: &str,
+    k: &RawKind,
+    max_range: f64,
+) -> Result<VehicleParams, ScenarioError> {
     let mut params = VehicleParams::seed_body(&k.name);
     if k.name.is_empty() || preset(&k.name).is_some() {
         return Err(ck.err(
@@ -1034,7 +1049,7 @@ fn custom_kind(ck: &Checker<'_>, at: &str, k: &RawKind) -> Result<VehicleParams,
                     }
                 },
                 modality: s.modality.field().unwrap_or_default(),
-                proximity: sensor_proximity(ck, &format!("{at}.sensors[{i}]"), s)?,
+                proximity: sensor_proximity(ck, &format!("{at}.sensors[{i}]"), s, max_range)?,
             })
         })
         .collect::<Result<_, ScenarioError>>()?;

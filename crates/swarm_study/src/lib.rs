@@ -25,8 +25,8 @@ pub use disk::{DirLock, sha256_hex, write_atomic};
 pub use error::{Error, Result};
 pub use owned::{DirKind, check_own, clear_own};
 pub use run_dir::{
-    FramesInfo, Manifest, RunDir, RunStatus, Settings, Timings, TrajectoryFormat, n_records,
-    unix_now,
+    ContactTotals, FramesInfo, Manifest, RunDir, RunStatus, Settings, Timings, TrajectoryFormat,
+    n_records, unix_now,
 };
 pub use summary::{Metric, Metrics, summary_csv};
 pub use sweep::{IndexedRun, SweepDir, SweepIndex, ranges};

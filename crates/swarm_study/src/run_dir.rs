@@ -135,6 +135,9 @@ pub struct Manifest {
     /// Why the run failed, when it did.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
+    /// Contacts summed over the steps run, for scenarios with contacts, obstacles or walls.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub contacts: Option<ContactTotals>,
     /// How long things took.
     pub timings: Timings,
 }
@@ -177,6 +180,15 @@ pub struct Settings {
     pub precision: String,
     /// The kernels' SIMD path: `baseline`, `avx2` or `avx512`.
     pub simd: String,
+}
+
+/// Contacts summed over the steps of a run (of every session of a resumed one).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+pub struct ContactTotals {
+    /// Pairs of vehicles in contact, summed over steps.
+    pub vehicle_pairs: u64,
+    /// Vehicles touching an obstacle or a wall, summed over steps.
+    pub obstacle: u64,
 }
 
 /// Timings of a run.

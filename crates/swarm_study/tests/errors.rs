@@ -35,6 +35,7 @@ fn manifest() -> Manifest {
         frames: None,
         step: 3,
         error: None,
+        contacts: None,
         timings: Timings::default(),
     }
 }

@@ -20,12 +20,17 @@
 //! on top of each other part along x, the lower id to −x. Candidates for a vehicle are the
 //! bodies indexed near it when the rounds begin.
 //!
-//! Then each vehicle touching an obstacle (its disc closer to it than its radius, or its
-//! centre inside it) moves to the obstacle's surface along the line to the nearest surface
-//! point, with its heading unchanged, so that a vehicle driving into a wall slides along it.
-//! Obstacles are taken in id order, twice over, so a vehicle wedged between two ends clear
-//! of both. Under [`crate::Boundary::Walls`] the world's edges hold the same way: every
-//! centre stays at least its radius inside. On a torus, positions pushed over an edge wrap.
+//! After each round, and once more at the end (or alone, without contacts), each vehicle
+//! touching an obstacle (its disc closer to it than its radius, or its centre inside it)
+//! moves to the obstacle's surface along the line to the nearest surface point, with its
+//! heading unchanged, so that a vehicle driving into a wall slides along it. Obstacles are
+//! taken in id order, twice over, so a vehicle wedged between two ends clears both. Under
+//! [`crate::Boundary::Walls`] the world's edges hold the same way: every centre stays at
+//! least its radius inside. Holding in every round lets bodies pressed against a wall push
+//! back on the crowd behind them. On a torus, positions pushed over an edge wrap.
+//!
+//! [`ContactCounts`] counts the pairs in contact when the rounds begin and the vehicles the
+//! first hold moves.
 
 mod index;
 
@@ -60,6 +65,10 @@ pub struct ContactCounts {
     pub obstacle: u64,
 }
 
+/// The most entries the obstacle grid's cell lists hold, unless the obstacles themselves are
+/// more.
+const MAX_GRID_ENTRIES: usize = 4_000_000;
+
 /// A uniform grid over the obstacles: each cell lists the obstacles within `margin` of it,
 /// so a query at a point lists every obstacle within `margin` of that point.
 #[derive(Debug, Default)]
@@ -93,13 +102,34 @@ impl ObstacleGrid {
             [m[0].max(b.1[0]), m[1].max(b.1[1])]
         });
         let extent = (hi[0] - lo[0]).max(hi[1] - lo[1]);
-        let cell = margin.max(extent / 128.0).max(1e-9);
-        let dims = [
-            ((hi[0] - lo[0]) / cell).floor() as usize + 1,
-            ((hi[1] - lo[1]) / cell).floor() as usize + 1,
-        ];
-        let at =
-            |v: f64, k: usize| (((v - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1);
+        let dims_for = |cell: f64| {
+            [
+                ((hi[0] - lo[0]) / cell).floor() as usize + 1,
+                ((hi[1] - lo[1]) / cell).floor() as usize + 1,
+            ]
+        };
+        let cell_at = |cell: f64, dims: [usize; 2]| {
+            move |v: f64, k: usize| {
+                (((v - lo[k]) / cell).floor().max(0.0) as usize).min(dims[k] - 1)
+            }
+        };
+        // Cells no finer than the margin, at most 128 a side, and coarser while the lists
+        // would hold more than a few million entries (many large obstacles).
+        let mut cell = margin.max(extent / 128.0).max(1e-9);
+        loop {
+            let dims = dims_for(cell);
+            let at = cell_at(cell, dims);
+            let entries: usize = boxes
+                .iter()
+                .map(|(a, b)| (at(b[0], 0) - at(a[0], 0) + 1) * (at(b[1], 1) - at(a[1], 1) + 1))
+                .sum();
+            if entries <= MAX_GRID_ENTRIES.max(4 * prims.len()) || dims == [1, 1] {
+                break;
+            }
+            cell *= 2.0;
+        }
+        let dims = dims_for(cell);
+        let at = cell_at(cell, dims);
         let mut lists = vec![Vec::new(); dims[0] * dims[1]];
         for (i, (a, b)) in boxes.iter().enumerate() {
             for cy in at(a[1], 1)..=at(b[1], 1) {
@@ -589,5 +619,27 @@ pub(crate) fn resolve_contacts<F: Real>(
         let pos = pos.bypass_change_detection();
         pos.x = p[0];
         pos.y = p[1];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Many large obstacles coarsen the grid instead of filling memory, and a query still
+    /// lists every obstacle near a point.
+    #[test]
+    fn the_obstacle_grid_stays_small_for_many_large_obstacles() {
+        let shape = |i: usize| ObstacleShape::Rect {
+            center: glam::DVec2::new(50.0 + i as f64 * 1e-3, 50.0),
+            half_size: glam::DVec2::splat(49.0),
+            angle: 0.0,
+        };
+        let prims: Vec<Prim<f64>> = (0..2000).map(|i| Prim::compile(&shape(i))).collect();
+        let grid = ObstacleGrid::new(&prims, 0.05);
+        assert!(grid.items.len() <= MAX_GRID_ENTRIES, "{}", grid.items.len());
+        assert!(grid.dims[0] < 128, "{:?}", grid.dims);
+        assert_eq!(grid.near([50.0, 50.0]).len(), 2000);
+        assert_eq!(grid.near([-10.0, 50.0]).len(), 0);
     }
 }
