@@ -104,18 +104,6 @@ pub(crate) fn sense<F: Real, const S: usize>(
         let shadows = cx.bodies.as_ref().filter(|v| v.model.occlusion);
         for term in cx.field.terms(sensor.modality) {
             let mut d2 = [F::ZERO; LANES];
-            // Lanes whose segment to the source an obstacle cuts sense nothing of it.
-            let mut lit = [true; LANES];
-            if let Some(view) = shadows {
-                for i in 0..live {
-                    let (mut dx, mut dy) = (term.x - wx[i], term.y - wy[i]);
-                    if torus {
-                        dx = near_image(dx, b.size[0], b.half[0]);
-                        dy = near_image(dy, b.size[1], b.half[1]);
-                    }
-                    lit[i] = !view.shadowed([wx[i], wy[i]], [dx, dy]);
-                }
-            }
             if torus {
                 for i in 0..LANES {
                     let dx = near_image(wx[i] - term.x, b.size[0], b.half[0]);
@@ -128,39 +116,33 @@ pub(crate) fn sense<F: Real, const S: usize>(
                     d2[i] = dx * dx + dy * dy;
                 }
             }
+            // Lanes whose segment to the source an obstacle cuts sense nothing of it.
+            let lit = shadows.map(|view| {
+                let mut lit = [true; LANES];
+                for i in 0..live {
+                    let (mut dx, mut dy) = (term.x - wx[i], term.y - wy[i]);
+                    if torus {
+                        dx = near_image(dx, b.size[0], b.half[0]);
+                        dy = near_image(dy, b.size[1], b.half[1]);
+                    }
+                    lit[i] = !view.shadowed([wx[i], wy[i]], [dx, dy]);
+                }
+                lit
+            });
+            let lit = lit.as_ref();
             let a = term.amplitude;
-            let mut value = [F::ZERO; LANES];
             match term.shape {
                 Shape::Gaussian { neg_sigma } => {
-                    for i in 0..LANES {
-                        value[i] = gaussian(a, neg_sigma, d2[i]);
-                    }
+                    add_lanes(acc, lit, |i| gaussian(a, neg_sigma, d2[i]));
                 }
                 Shape::InverseSquare { core2 } => {
-                    for i in 0..LANES {
-                        value[i] = inverse_square(a, core2, d2[i]);
-                    }
+                    add_lanes(acc, lit, |i| inverse_square(a, core2, d2[i]));
                 }
                 Shape::Power { core, neg_exponent } => {
-                    for i in 0..LANES {
-                        value[i] = power(a, core, neg_exponent, d2[i]);
-                    }
+                    add_lanes(acc, lit, |i| power(a, core, neg_exponent, d2[i]));
                 }
                 Shape::Lamp { height, height2 } => {
-                    for i in 0..LANES {
-                        value[i] = lamp(a, height, height2, d2[i]);
-                    }
-                }
-            }
-            if shadows.is_some() {
-                for i in 0..LANES {
-                    if lit[i] {
-                        acc[i] += value[i];
-                    }
-                }
-            } else {
-                for i in 0..LANES {
-                    acc[i] += value[i];
+                    add_lanes(acc, lit, |i| lamp(a, height, height2, d2[i]));
                 }
             }
         }
@@ -188,6 +170,29 @@ pub(crate) fn sense<F: Real, const S: usize>(
         }
     }
     readings
+}
+
+/// Adds `value(i)` to every lane of `acc`, or, with shadows, to the lanes `lit` marks.
+#[inline(always)]
+fn add_lanes<F: Real>(
+    acc: &mut [F; LANES],
+    lit: Option<&[bool; LANES]>,
+    value: impl Fn(usize) -> F,
+) {
+    match lit {
+        None => {
+            for i in 0..LANES {
+                acc[i] += value(i);
+            }
+        }
+        Some(lit) => {
+            for i in 0..LANES {
+                if lit[i] {
+                    acc[i] += value(i);
+                }
+            }
+        }
+    }
 }
 
 /// Writes readings by sensor into the components.
