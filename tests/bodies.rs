@@ -262,58 +262,69 @@ fn bodies_do_not_depend_on_threads_or_restores() {
     }
 }
 
-/// Malformed obstacles and sensors, and vehicles placed in obstacles, exit 2 with the file
-/// and field path.
+/// Malformed obstacles and sensors, and vehicles placed in obstacles, exit 2 with the file,
+/// the line and column of the value at fault, and its field path.
 #[test]
-fn bad_obstacles_and_placements_exit_2_naming_the_field() {
+fn bad_obstacles_and_placements_exit_2_naming_line_column_and_field() {
     let dir = TempDir::new("bodies");
     let cases = [
         (
             "obstacles: [Polygon(points: [(x: 0.0, y: 0.0), (x: 1.0, y: 1.0), (x: 0.5, y: 0.5)])]",
             "obstacles[0]: the polygon has zero area",
+            "|Polygon",
         ),
         (
             "obstacles: [Polygon(points: [(x: 0.0, y: 0.0), (x: 2.0, y: 2.0), (x: 2.0, y: 0.0), (x: 0.0, y: 1.0)])]",
             "obstacles[0]: the polygon is not simple",
+            "|Polygon",
         ),
         (
             "obstacles: [Circle(center: (x: 1.0, y: 1.0), radius: -0.5)]",
             "obstacles[0].radius: -0.5 must be positive",
+            "radius: |-0.5",
         ),
         (
             "obstacles: [Segment(a: (x: 1.0, y: 1.0), b: (x: 1.0, y: 1.0))]",
             "obstacles[0]: a segment's two ends must differ",
+            "|Segment",
         ),
         (
             "obstacles: [Box(min: (x: 1.0, y: 1.0), max: (x: 0.5, y: 2.0))]",
             "obstacles[0]: max must be greater than min",
+            "|Box",
         ),
         (
             "obstacles: [Circle(center: (x: 1.0, y: 1.0), radius: 0.3)], vehicles: [(kind: \"2a\", pose: (x: 1.1, y: 1.0, theta: 0.0))]",
             "vehicles[0].pose: the vehicle's body would start inside obstacle 0",
+            "pose: |(x: 1.1",
         ),
         (
             "obstacles: [Box(min: (x: -1.0, y: -1.0), max: (x: 3.0, y: 3.0))], vehicles: [(kind: \"2a\", count: 3, region: (min: (x: 0.5, y: 0.5), max: (x: 1.5, y: 1.5)))]",
             "vehicles[0]: vehicle 0 of the group (id 0) found no spot clear of the obstacles in 1000 draws",
+            "[|(kind: \"2a\", count",
         ),
         (
             "occlusion: true",
             "occlusion: shadows need obstacles to cast them",
+            "occlusion: |true",
         ),
         (
             "contacts: (iterations: 0)",
             "contacts.iterations: 0 is not between 1 and 64",
+            "iterations: |0",
         ),
         (
             "kinds: [(name: \"far\", sensors: [(position: (x: 0.05, y: 0.0), gain: 1.0, modality: Proximity(range: 5.0))], wiring: [[1.0, 1.0]])], vehicles: [(kind: \"far\", pose: (x: 1.0, y: 1.0, theta: 0.0))]",
             "kinds[0].sensors[0].modality.range: 5 is more than the world's larger side, 2",
+            "range: |5.0",
         ),
         (
             "kinds: [(name: \"aimed\", sensors: [(position: (x: 0.05, y: 0.0), gain: 1.0, direction: 0.5)], wiring: [[1.0, 1.0]])], vehicles: [(kind: \"aimed\", pose: (x: 1.0, y: 1.0, theta: 0.0))]",
             "kinds[0].sensors[0].direction: a direction belongs to a proximity sensor",
+            "direction: |0.5",
         ),
     ];
-    for (i, (extra, want)) in cases.iter().enumerate() {
+    for (i, (extra, want, anchor)) in cases.iter().enumerate() {
         let vehicles = if extra.contains("vehicles:") {
             String::new()
         } else {
@@ -329,15 +340,30 @@ fn bad_obstacles_and_placements_exit_2_naming_the_field() {
         ]);
         let err = stderr(&out);
         assert_eq!(out.status.code(), Some(2), "{text}: {err}");
-        assert!(
-            err.contains(path.to_str().unwrap()) && err.contains(want),
-            "{text}:\n{err}\nwants {want}"
-        );
+        // The column of the value the error is about: where `|` stands in the anchor.
+        let (before, after) = anchor.split_once('|').unwrap();
+        let col = text.find(&format!("{before}{after}")).unwrap() + before.len() + 1;
+        let want = format!("{}:1:{col}: {want}", path.display());
+        assert!(err.contains(&want), "{text}:\n{err}\nwants {want}");
         assert!(
             !dir.join(&format!("out{i}")).exists(),
             "{text}: wrote output"
         );
     }
+    // A value that an override set is not in the file, so its error names no line.
+    let path = dir.write("good.ron", "(steps: 5, seed: 1, vehicles: [(kind: \"2a\", pose: (x: 0.2, y: 0.2, theta: 0.0))],\n obstacles: [Circle(center: (x: 1.0, y: 1.0), radius: 0.3)])");
+    let out = swarm([
+        "validate".as_ref(),
+        path.as_os_str(),
+        "--set".as_ref(),
+        "obstacles[0].radius=-2".as_ref(),
+    ]);
+    let want = format!(
+        "{}: obstacles[0].radius: -2 must be positive",
+        path.display()
+    );
+    assert_eq!(out.status.code(), Some(2));
+    assert!(stderr(&out).contains(&want), "{}", stderr(&out));
 }
 
 /// Frames draw obstacles in grey under the vehicles: the centre of a box and of a disc are
@@ -373,6 +399,64 @@ fn frames_draw_the_obstacles() {
 
 /// `run.json` sums the contacts of every step, and a run killed after a checkpoint and
 /// resumed sums the same as one that ran through.
+/// With `render: (rays: true)` each proximity ray is drawn from its sensor to what it senses:
+/// an avoider facing a box a little nearer than its range has rays that stop at the box's
+/// face, and with the box out of reach the same rays run on past where the face was. Without
+/// `rays`, no ray is drawn.
+#[test]
+fn frames_draw_proximity_rays_to_what_they_sense() {
+    let dir = TempDir::new("bodies-rays");
+    // The box's face is at x = `face`; the front sensors sit at x ≈ 0.948 and see 0.1 ahead.
+    let frame = |face: f64, rays: bool| {
+        let path = dir.write(
+            "rays.ron",
+            format!(
+                "(steps: 1, seed: 1, world: (min: (x: 0.0, y: 0.0), max: (x: 2.0, y: 2.0), boundary: Walls),
+                  obstacles: [Box(min: (x: {face}, y: 0.5), max: (x: 1.8, y: 1.5))],
+                  vehicles: [(kind: \"avoider\", pose: (x: 0.9, y: 1.0, theta: 0.0))],
+                  render: (width: 200, height: 200, decorations: false, trails: false, rays: {rays}))"
+            ),
+        );
+        let out = dir.join("out");
+        let run = swarm([
+            "run".as_ref(),
+            path.as_os_str(),
+            "--out".as_ref(),
+            out.as_os_str(),
+            "--force".as_ref(),
+            "-q".as_ref(),
+        ]);
+        assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
+        image::open(out.join("frames/frame_000000.png"))
+            .unwrap()
+            .to_rgb8()
+    };
+    let orange = |p: &image::Rgb<u8>| {
+        let [r, g, b] = p.0.map(i32::from);
+        r > 150 && r - b > 60 && r - g > 30 && g - b > 30
+    };
+    // Orange pixels whose column is at least `x` (100 pixels per world unit).
+    let right_of = |img: &image::RgbImage, x: u32| {
+        img.enumerate_pixels()
+            .filter(|&(i, _, p)| i >= x && orange(p))
+            .count()
+    };
+    let near = frame(1.0, true);
+    let far = frame(1.3, true);
+    let off = frame(1.0, false);
+    assert!(
+        right_of(&near, 90) > 10,
+        "the rays are drawn up to the face"
+    );
+    assert_eq!(right_of(&near, 103), 0, "no ray goes into the box");
+    assert!(
+        right_of(&far, 103) > 3,
+        "out of reach, the rays run past x = 1"
+    );
+    assert_eq!(right_of(&far, 106), 0, "a ray ends at its range");
+    assert_eq!(right_of(&off, 0), 0, "no rays unless asked for");
+}
+
 #[test]
 fn run_json_counts_contacts_through_a_resume() {
     let dir = TempDir::new("bodies-contacts");

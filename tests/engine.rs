@@ -110,17 +110,6 @@ fn every_scenario_matches_its_determinism_golden_on_every_path_mode_and_split() 
     );
 }
 
-/// Whether a configuration uses contacts, obstacles, walls or proximity sensors.
-pub fn has_bodies(config: &SimConfig) -> bool {
-    config.bodies != Default::default()
-        || config.bounds.boundary == Boundary::Walls
-        || config
-            .kinds
-            .0
-            .iter()
-            .any(|k| k.sensors.iter().any(|s| s.proximity.is_some()))
-}
-
 /// From the engine's own state at every step, one step of the engine and one of the scalar
 /// oracle agree to rounding, for every scenario (groups cut to 300, carried sources summed
 /// exactly), over 30 steps.
@@ -129,7 +118,7 @@ fn the_engine_agrees_with_the_scalar_oracle_on_every_scenario() {
     for name in scenario_names() {
         let s = capped(&name, 300);
         let mut config: SimConfig = s.config.clone();
-        if has_bodies(&config) {
+        if config.has_bodies() {
             // The oracle has no bodies; tests/bodies.rs checks contacts, obstacles,
             // proximity and shadows against brute-force computations of their own.
             eprintln!("{name}: bodies, not in the oracle");

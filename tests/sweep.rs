@@ -181,7 +181,7 @@ fn collect_writes_the_summary_and_the_plot() {
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
-        "index,replicate,seed,vehicles[0].gain,final_distance,mean_distance,mean_speed,time_near"
+        "index,replicate,seed,vehicles[0].gain,final_distance,mean_distance,mean_speed,time_near,wall_contacts,vehicle_contacts"
     );
     let rows: Vec<Vec<f64>> = lines
         .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
@@ -223,6 +223,60 @@ fn collect_writes_the_summary_and_the_plot() {
         "{}",
         stderr(&res)
     );
+}
+
+/// `wall_contacts` and `vehicle_contacts` in the summary are each run's contact sums from its
+/// `run.json`, and they grow with the crowd.
+#[test]
+fn collect_counts_wall_and_vehicle_contacts() {
+    let dir = TempDir::new("sweep-contacts");
+    let sweep = dir.write(
+        "walls.ron",
+        r#"(
+        base: Inline((steps: 150, seed: 4,
+            world: (min: (x: 0.0, y: 0.0), max: (x: 1.0, y: 1.0), boundary: Walls),
+            sources: [(position: (x: 0.5, y: 0.5), field: Gaussian(sigma: 0.3))],
+            obstacles: [Circle(center: (x: 0.5, y: 0.5), radius: 0.1)],
+            vehicles: [(kind: "2a", count: 10, region: (min: (x: 0.05, y: 0.05), max: (x: 0.95, y: 0.95)))],
+            contacts: (iterations: 4))),
+        seed: 2,
+        replicates: 1,
+        parameters: [(path: "vehicles[0].count", values: [4, 60])],
+    )"#,
+    );
+    let out = dir.join("out");
+    swarm_ok([
+        "sweep".as_ref(),
+        sweep.as_os_str(),
+        "--out".as_ref(),
+        out.as_os_str(),
+        "-q".as_ref(),
+    ]);
+    swarm_ok(["sweep", "collect", out.to_str().unwrap(), "-q"]);
+    let csv = fs::read_to_string(out.join("summary.csv")).unwrap();
+    let mut lines = csv.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).unwrap();
+    let (walls, pairs) = (col("wall_contacts"), col("vehicle_contacts"));
+    let rows: Vec<Vec<&str>> = lines.map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 2);
+    let mut sums = Vec::new();
+    for (i, row) in rows.iter().enumerate() {
+        let manifest: serde_json::Value = serde_json::from_slice(
+            &fs::read(out.join("runs").join(i.to_string()).join("run.json")).unwrap(),
+        )
+        .unwrap();
+        let c = &manifest["contacts"];
+        assert_eq!(row[walls], c["obstacle"].to_string(), "run {i}");
+        assert_eq!(row[pairs], c["vehicle_pairs"].to_string(), "run {i}");
+        sums.push((
+            row[walls].parse::<u64>().unwrap(),
+            row[pairs].parse::<u64>().unwrap(),
+        ));
+    }
+    // Fear vehicles flee the light into the walls, and sixty of them crowd each other.
+    assert!(sums[1].0 > sums[0].0 && sums[0].0 > 0, "{sums:?}");
+    assert!(sums[1].1 > sums[0].1, "{sums:?}");
 }
 
 fn slurm_available() -> bool {

@@ -142,7 +142,19 @@ pub fn worker(
         bytes_per_agent: peak.saturating_sub(before) as f64 / agents as f64,
     };
     println!("{}", row.csv());
-    eprintln!("# simd {}", sim.simd_path().name());
+    let mut note = format!("simd {}", sim.simd_path().name());
+    let contacts = sim.contact_counts();
+    if contacts.examined > 0 {
+        // The last timed step's pairs, per vehicle, and pair evaluations at the median speed.
+        let per = |v: u64| v as f64 / agents as f64;
+        note.push_str(&format!(
+            "; contacts: {:.1} pairs examined and {:.1} in contact per vehicle a step, {:.3e} pair evaluations/s",
+            per(contacts.examined),
+            per(contacts.touching),
+            contacts.examined as f64 / row.seconds_per_step
+        ));
+    }
+    eprintln!("# {note}");
     Ok(ExitCode::SUCCESS)
 }
 

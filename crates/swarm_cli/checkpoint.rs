@@ -20,7 +20,7 @@ const MAGIC: &[u8; 8] = b"SWARMCKP";
 const MAX_CHECKPOINT_BYTES: u64 = 64 << 30;
 
 /// The format version; a checkpoint of another version is refused.
-pub const FORMAT_VERSION: u32 = 5;
+pub const FORMAT_VERSION: u32 = 6;
 
 /// The effective settings of a run: everything the original command decided.
 #[derive(Clone, Debug, Serialize, Deserialize)]

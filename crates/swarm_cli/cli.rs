@@ -327,7 +327,8 @@ pub struct BenchArgs {
 pub struct CollectOptions {
     /// The sweep directory.
     pub dir: PathBuf,
-    /// The metric to plot: final_distance, mean_distance, mean_speed or time_near.
+    /// The metric to plot: final_distance, mean_distance, mean_speed, time_near,
+    /// wall_contacts or vehicle_contacts.
     #[arg(long, default_value = "mean_distance")]
     pub metric: String,
     /// The parameter on the x axis [default: the first].

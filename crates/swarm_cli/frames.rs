@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 use anyhow::{Context, Result, bail};
 use rayon::prelude::*;
 use serde::{Deserialize, Serialize};
-use swarm_core::{AgentBody, Pose, SimConfig};
+use swarm_core::{AgentBody, MAX_SENSORS, Pose, SimConfig};
 use swarm_render::{Canvas, FrameJob, RenderSettings, Renderer, Style, encode_png};
 use swarm_scenario::{RenderStyle, Scenario};
 
@@ -87,6 +87,7 @@ pub fn plan(args: &RunArgs, scenario: &Scenario, out_dir: &Path) -> Result<Optio
             decorations: render.decorations.unwrap_or(false),
             style,
             title,
+            rays: render.rays.unwrap_or(false),
         },
         gif: args.gif.as_deref().map(absolute).transpose()?,
         mp4: args.mp4.as_deref().map(absolute).transpose()?,
@@ -179,6 +180,9 @@ fn write_renamed(path: &Path, bytes: &[u8]) -> Result<()> {
 }
 
 /// Draws, encodes and writes frames while the simulation runs.
+/// The sensors' readings of every agent, a row per pose.
+pub type Readings = Vec<[f64; MAX_SENSORS]>;
+
 pub struct FrameWriter {
     dir: PathBuf,
     every: u64,
@@ -196,7 +200,8 @@ pub struct FrameWriter {
 }
 
 impl FrameWriter {
-    /// Prepares the renderer and submits frame 0, or, when resuming, restores the frame list
+    /// Prepares the renderer and submits frame 0 (with `start_readings`, the readings in the
+    /// starting state, for rays), or, when resuming, restores the frame list
     /// and trail layer of a checkpoint instead.
     pub fn start(
         plan: &FramePlan,
@@ -205,6 +210,7 @@ impl FrameWriter {
         start: &[Pose],
         threads: usize,
         resume: Option<&FramesCheckpoint>,
+        start_readings: Option<Readings>,
     ) -> Result<Self> {
         fs::create_dir_all(&plan.dir)
             .with_context(|| format!("cannot create frames directory {}", plan.dir.display()))?;
@@ -260,26 +266,42 @@ impl FrameWriter {
                 writer.listed = saved.listed.clone();
                 writer.submitted = saved.listed.len();
             }
-            None => writer.submit(0, start.to_vec())?,
+            None => writer.submit(0, start.to_vec(), start_readings)?,
         }
         writer.write_index()?;
         Ok(writer)
     }
 
-    /// Feeds the poses after `step`; a frame is drawn every `every` steps and at the last.
-    pub fn after_step(&mut self, step: u64, last: bool, poses: &[Pose]) -> Result<()> {
+    /// Whether the frame after `step` is drawn and wants the sensors' readings, for rays.
+    pub fn wants_readings(&self, step: u64, last: bool) -> bool {
+        self.renderer.draws_rays() && (step.is_multiple_of(self.every) || last)
+    }
+
+    /// Feeds the poses after `step`, and the readings in that state when
+    /// [`FrameWriter::wants_readings`] asks for them; a frame is drawn every `every` steps
+    /// and at the last.
+    pub fn after_step(
+        &mut self,
+        step: u64,
+        last: bool,
+        poses: &[Pose],
+        readings: Option<Readings>,
+    ) -> Result<()> {
         self.renderer.add_trail(poses);
         if step.is_multiple_of(self.every) || last {
-            self.submit(step, poses.to_vec())?;
+            self.submit(step, poses.to_vec(), readings)?;
         }
         Ok(())
     }
 
-    fn submit(&mut self, step: u64, poses: Vec<Pose>) -> Result<()> {
+    fn submit(&mut self, step: u64, poses: Vec<Pose>, readings: Option<Readings>) -> Result<()> {
         while self.in_flight >= self.max_in_flight {
             self.receive(true)?;
         }
-        let job = self.renderer.frame(step, poses);
+        let mut job = self.renderer.frame(step, poses);
+        if let Some(readings) = readings {
+            job = job.with_readings(readings);
+        }
         let index = self.submitted;
         let path = self.dir.join(RunDir::frame_name(index));
         let tx = self.tx.clone();

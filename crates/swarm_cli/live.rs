@@ -178,11 +178,33 @@ fn describe(scenario: &Scenario, mode: &str) -> serde_json::Value {
         .map(|k| k.to_string())
         .collect();
     kinds.extend(scenario.raw.kinds.iter().map(|k| k.name.clone()));
+    // Obstacles as circles or outlines (a segment is an open outline of two points).
+    let obstacles: Vec<_> = config
+        .bodies
+        .obstacles
+        .iter()
+        .map(|o| match o {
+            swarm_core::ObstacleShape::Circle { center, radius } => {
+                serde_json::json!({"circle": [center.x, center.y, radius]})
+            }
+            _ => {
+                let points: Vec<[f64; 2]> = o
+                    .outline()
+                    .unwrap_or_default()
+                    .iter()
+                    .map(|p| [p.x, p.y])
+                    .collect();
+                let closed = !matches!(o, swarm_core::ObstacleShape::Segment { .. });
+                serde_json::json!({"outline": points, "closed": closed})
+            }
+        })
+        .collect();
     serde_json::json!({
         "type": "meta",
         "mode": mode,
         "world": {"min": [bounds.min.x, bounds.min.y], "max": [bounds.max.x, bounds.max.y]},
         "sources": sources,
+        "obstacles": obstacles,
         "groups": groups,
         "kinds": kinds,
         "colours": colours,

@@ -94,6 +94,7 @@ pub fn plot(
     let input = PlotInput {
         bounds: scenario.config.bounds,
         sources: &scenario.config.sources.0,
+        obstacles: &scenario.config.bodies.obstacles,
         paths: &paths,
         kind_names: &kind_names,
         title: &title,

@@ -532,13 +532,10 @@ impl<'a> Running<'a> {
             .collect();
         let trajectory_path = plan.out_dir.join(plan.trajectory_format.file_name());
         let mut poses = Vec::new();
-        let bodies_resolve = {
-            let b = &scenario.config.bodies;
-            b.contacts.is_some()
-                || !b.obstacles.is_empty()
-                || scenario.config.bounds.boundary == swarm_core::Boundary::Walls
-        };
-        let mut contacts = bodies_resolve.then(ContactTotals::default);
+        let mut contacts = scenario
+            .config
+            .resolves_bodies()
+            .then(ContactTotals::default);
         let (sim, trajectory, frames, simulate_seconds) = match resume {
             None => {
                 let mut sim = Simulation::new(scenario.config.clone(), initial);
@@ -560,6 +557,7 @@ impl<'a> Running<'a> {
                         &poses,
                         threads,
                         None,
+                        fp.settings.rays.then(|| sim.readings()),
                     )?),
                     None => None,
                 };
@@ -594,6 +592,7 @@ impl<'a> Running<'a> {
                         &start,
                         threads,
                         Some(saved),
+                        None,
                     )?),
                     (None, None) => None,
                     _ => bail!("the checkpoint's frames do not match its settings"),
@@ -635,7 +634,10 @@ impl<'a> Running<'a> {
             self.trajectory.record(step, &self.poses)?;
         }
         if let Some(frames) = &mut self.frames {
-            frames.after_step(step, last, &self.poses)?;
+            let readings = frames
+                .wants_readings(step, last)
+                .then(|| self.sim.readings());
+            frames.after_step(step, last, &self.poses, readings)?;
         }
         Ok(())
     }

@@ -257,6 +257,23 @@ try {
   check("a replay scrubbed to step 17 shows row 17 of trajectory.csv", r17.step === 17 && samePoses(r17.poses, trajectory(runDir).get(17)));
   await rpage.close();
 
+  // Obstacles: the arena's are drawn in grey where the server says they are.
+  const arena = await serve(join(root, "scenarios", "arena.ron"));
+  const apage = await open(browser, arena.url);
+  const grey = await apage.evaluate(() => {
+    const v = window.swarmView, ctx = document.getElementById("view").getContext("2d");
+    const at = (x, y) => { const [px, py] = v.toPixel(x, y); return Array.from(ctx.getImageData(Math.round(px), Math.round(py), 1, 1).data.slice(0, 3)); };
+    const o = v.meta.obstacles;
+    // The first disc's centre, the box's centre (the mean of its corners), and open floor.
+    const box = o.find((b) => b.outline && b.outline.length === 4);
+    const mid = box.outline.reduce(([a, b], [x, y]) => [a + x / 4, b + y / 4], [0, 0]);
+    return { n: o.length, disc: at(o[0].circle[0], o[0].circle[1]), box: at(mid[0], mid[1]), floor: at(0.02, 3.98) };
+  });
+  const isGrey = (c) => c[0] === 150 && c[1] === 150 && c[2] === 150;
+  check("obstacles are drawn in grey at their places", grey.n === 7 && isGrey(grey.disc) && isGrey(grey.box) && !isGrey(grey.floor), JSON.stringify(grey));
+  await apage.close();
+  arena.child.kill("SIGINT");
+
   // Frame rates at 10^4 and 10^5 vehicles, counted with requestAnimationFrame over 10 s.
   for (const count of [10000, 100000]) {
     const big = await serve(scenario, ["--set", `vehicles[0].count=${count / 2}`, "--set", `vehicles[1].count=${count / 2}`]);

@@ -35,6 +35,28 @@ pub struct SimConfig {
     pub bodies: BodySettings,
 }
 
+impl SimConfig {
+    /// Whether the `Contacts` set has work, so that a tick moves bodies after the boundary
+    /// rule and counts contacts: vehicle contacts, obstacles or walls.
+    pub fn resolves_bodies(&self) -> bool {
+        self.bodies.contacts.is_some()
+            || !self.bodies.obstacles.is_empty()
+            || self.bounds.boundary == crate::Boundary::Walls
+    }
+
+    /// Whether anything of bodies is in play: [`SimConfig::resolves_bodies`], shadows, or a
+    /// kind with a proximity sensor.
+    pub fn has_bodies(&self) -> bool {
+        self.resolves_bodies()
+            || self.bodies.occlusion
+            || self
+                .kinds
+                .0
+                .iter()
+                .any(|k| k.sensors.iter().any(|s| s.proximity.is_some()))
+    }
+}
+
 /// The floating-point type the simulation state and arithmetic use.
 #[derive(Resource, Clone, Copy, Debug, Default, PartialEq, Eq, Hash, Serialize, Deserialize)]
 pub enum Precision {

@@ -71,10 +71,7 @@ impl Scenario {
                     limit: swarm_scenario::MAX_SCENARIO_BYTES,
                 });
             }
-            let raw = swarm_scenario::parse_scenario(path, text.as_bytes())?;
-            swarm_scenario::validate(path, raw.clone(), limits)?;
-            let raw = swarm_scenario::apply_overrides(&raw, &overrides)?;
-            swarm_scenario::validate(path, raw, limits)
+            swarm_scenario::load_text(path, text.as_bytes(), &overrides, limits)
         };
         let inner = check().map_err(|e| bad(message(&e)))?;
         Ok(Scenario { inner, name })

@@ -109,6 +109,39 @@ impl Canvas {
         (lo as usize, hi as usize)
     }
 
+    /// Draws the segment from `a` to `b` (pixels), `width` pixels wide with round ends,
+    /// antialiased by each pixel centre's distance to it.
+    pub fn line(&mut self, a: DVec2, b: DVec2, width: f64, color: Rgb, opacity: f32) {
+        let half = 0.5 * width;
+        let (i0, i1) = Self::span(
+            0.5 * (a.x + b.x),
+            0.5 * (a.x - b.x).abs() + half,
+            self.width,
+        );
+        let (j0, j1) = Self::span(
+            0.5 * (a.y + b.y),
+            0.5 * (a.y - b.y).abs() + half,
+            self.height,
+        );
+        let e = b - a;
+        let len2 = e.length_squared();
+        for j in j0..j1 {
+            for i in i0..i1 {
+                let p = DVec2::new(i as f64 + 0.5, j as f64 + 0.5);
+                let t = if len2 > 0.0 {
+                    ((p - a).dot(e) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d = (p - (a + t * e)).length();
+                let cover = (half + 0.5 - d).clamp(0.0, 1.0) as f32;
+                if cover > 0.0 {
+                    self.blend(i, j, color, cover * opacity);
+                }
+            }
+        }
+    }
+
     /// Stamps an axis-aligned ellipse with semi-axes `radii` (pixels) at `centre`: filled when
     /// `ring` is `None`, or only a ring of the given width along its edge.
     pub fn ellipse(

@@ -29,6 +29,8 @@ pub const TRAIL: Rgb = Rgb([40, 40, 40]);
 pub const INK: Rgb = Rgb([30, 30, 30]);
 /// Source markers.
 pub const SOURCE_FILL: Rgb = Rgb([255, 200, 40]);
+/// A proximity sensor's ray.
+pub const RAY: Rgb = Rgb([235, 125, 20]);
 /// The fill of obstacles.
 pub const OBSTACLE: Rgb = Rgb([150, 150, 150]);
 /// The outline of obstacles, and thin walls.

@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use glam::DVec2;
-use swarm_core::{AgentBody, Pose, SimConfig, VehicleParams, body_to_world_with};
+use swarm_core::{AgentBody, MAX_SENSORS, Pose, SimConfig, VehicleParams, body_to_world_with};
 
 use crate::canvas::{Canvas, DiscSprite, Mask};
 use crate::color::{self, Rgb};
@@ -58,6 +58,9 @@ pub struct RenderSettings {
     pub style: Style,
     /// The title, when decorations are on.
     pub title: String,
+    /// Each proximity sensor's ray, from the sensor to what it senses or to its range; the
+    /// frame needs the sensors' readings for it ([`FrameJob::with_readings`]).
+    pub rays: bool,
 }
 
 /// How one agent is drawn.
@@ -97,6 +100,16 @@ impl BodyShape {
     }
 }
 
+/// A proximity sensor as its ray is drawn: sensor `sensor` of its kind.
+#[derive(Clone, Copy, Debug)]
+struct Ray {
+    sensor: usize,
+    position: DVec2,
+    direction: f64,
+    range: f64,
+    gain: f64,
+}
+
 /// Everything frames share, immutable once built.
 struct Shared {
     view: Viewport,
@@ -108,6 +121,8 @@ struct Shared {
     shapes: Vec<BodyShape>,
     moving: Vec<swarm_core::Source>,
     bounds: swarm_core::WorldBounds,
+    /// Per kind, its proximity sensors' rays; empty when rays are not drawn.
+    rays: Vec<Vec<Ray>>,
 }
 
 /// Draws frames of one run. It never touches the simulation: it is given poses.
@@ -199,6 +214,27 @@ impl Renderer {
             if n > FULL_LOOK_LIMIT as f64 { 0.7 } else { 1.2 },
             (0.85 * (10.0 / n).sqrt()).clamp(0.05, 0.85) as f32,
         );
+        let rays = config
+            .kinds
+            .0
+            .iter()
+            .map(|k| {
+                k.sensors
+                    .iter()
+                    .enumerate()
+                    .filter(|_| settings.rays)
+                    .filter_map(|(i, s)| {
+                        s.proximity.map(|p| Ray {
+                            sensor: i,
+                            position: s.position,
+                            direction: p.direction,
+                            range: p.range,
+                            gain: s.gain,
+                        })
+                    })
+                    .collect()
+            })
+            .collect();
         let mut renderer = Renderer {
             shared: Arc::new(Shared {
                 view,
@@ -210,6 +246,7 @@ impl Renderer {
                 shapes,
                 moving,
                 bounds: config.bounds,
+                rays,
             }),
             trails: settings
                 .trails
@@ -248,6 +285,11 @@ impl Renderer {
         }
     }
 
+    /// Whether frames draw rays, and so want the sensors' readings.
+    pub fn draws_rays(&self) -> bool {
+        self.shared.rays.iter().any(|r| !r.is_empty())
+    }
+
     /// Captures what frame `step` needs; the returned job draws it on any thread.
     pub fn frame(&self, step: u64, poses: Vec<Pose>) -> FrameJob {
         FrameJob {
@@ -255,6 +297,7 @@ impl Renderer {
             trails: self.trails.clone(),
             step,
             poses,
+            readings: Vec::new(),
         }
     }
 }
@@ -265,9 +308,19 @@ pub struct FrameJob {
     trails: Option<Mask>,
     step: u64,
     poses: Vec<Pose>,
+    readings: Vec<[f64; MAX_SENSORS]>,
 }
 
 impl FrameJob {
+    /// The frame with the sensors' readings in the state it shows, a row per pose
+    /// (`Simulation::readings`), from which each ray's length follows: a proximity sensor
+    /// reads `gain · (1 − t/range)` for a body at distance t. Without them rays are drawn
+    /// to their full range.
+    pub fn with_readings(mut self, readings: Vec<[f64; MAX_SENSORS]>) -> Self {
+        self.readings = readings;
+        self
+    }
+
     /// The step this frame shows.
     pub fn step(&self) -> u64 {
         self.step
@@ -296,6 +349,7 @@ impl FrameJob {
             Style::Glyph => self.draw_glyphs(&mut canvas),
             Style::Density => self.draw_density(&mut canvas),
         }
+        self.draw_rays(&mut canvas);
         if s.decorations {
             let top = s.view.plot[1];
             let label = format!("step {}", self.step);
@@ -335,6 +389,37 @@ impl FrameJob {
                 Look::Point { color } => {
                     canvas.ellipse(centre, DVec2::splat(4.0), None, *color, 1.0);
                     canvas.ellipse(centre, DVec2::splat(4.0), Some(1.0), color::INK, 1.0);
+                }
+            }
+        }
+    }
+
+    /// Each proximity sensor's ray, to the body it senses (ending in a dot) or to its range.
+    fn draw_rays(&self, canvas: &mut Canvas) {
+        let s = &*self.shared;
+        if s.rays.iter().all(Vec::is_empty) {
+            return;
+        }
+        for (i, (pose, look)) in self.poses.iter().zip(&s.looks).enumerate() {
+            let Look::Vehicle { kind, .. } = look else {
+                continue;
+            };
+            let turn = pose.heading.sin_cos();
+            for ray in &s.rays[*kind] {
+                let reading = self.readings.get(i).map_or(0.0, |r| r[ray.sensor]);
+                let seen = ray.gain != 0.0 && reading / ray.gain > 0.0;
+                let t = if seen {
+                    ray.range * (1.0 - reading / ray.gain).clamp(0.0, 1.0)
+                } else {
+                    ray.range
+                };
+                let from = body_to_world_with(pose, turn, ray.position);
+                let (sin, cos) = (pose.heading + ray.direction).sin_cos();
+                let to = from + t * DVec2::new(cos, sin);
+                let (a, b) = (s.view.to_pixel(from), s.view.to_pixel(to));
+                canvas.line(a, b, 1.0, color::RAY, if seen { 0.95 } else { 0.45 });
+                if seen {
+                    canvas.disc(b, DVec2::splat(1.6), Some(color::RAY), None, 1.0);
                 }
             }
         }

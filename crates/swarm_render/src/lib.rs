@@ -28,7 +28,7 @@
 //! let start = [Pose { position: DVec2::splat(0.5), heading: 0.0 }];
 //! let settings = RenderSettings {
 //!     width: 64, height: 64, heatmap: false, trails: true, decorations: false,
-//!     style: Style::Full, title: String::new(),
+//!     style: Style::Full, title: String::new(), rays: false,
 //! };
 //! let renderer = Renderer::new(&settings, &config, &[body], &start);
 //! let canvas = renderer.frame(0, start.to_vec()).render();

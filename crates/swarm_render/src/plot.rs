@@ -2,8 +2,9 @@
 //! field, its coordinates over time, and its distance to the nearest source.
 
 use glam::DVec2;
+use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
-use swarm_core::{Source, WorldBounds, field_at, nearest_source_distance};
+use swarm_core::{ObstacleShape, Source, WorldBounds, field_at, nearest_source_distance};
 
 use crate::canvas::Canvas;
 use crate::color::{self, Rgb};
@@ -29,6 +30,8 @@ pub struct PlotInput<'a> {
     pub bounds: WorldBounds,
     /// The sources.
     pub sources: &'a [Source],
+    /// The obstacles, drawn in grey under the paths.
+    pub obstacles: &'a [ObstacleShape],
     /// Per agent: its colour index (its kind) and its path as `(step, position)`.
     pub paths: &'a [(usize, Vec<(u64, DVec2)>)],
     /// The kind names, by colour index, for the legend.
@@ -150,6 +153,51 @@ pub fn plot_run(input: &PlotInput<'_>, width: u32, height: u32) -> Result<Canvas
     Ok(Canvas::from_raw(width, height, buffer))
 }
 
+/// The obstacles in grey with a darker edge: circles as 96-gons, segments as thick lines.
+fn draw_obstacles<DB: DrawingBackend>(
+    chart: &mut ChartContext<'_, DB, Cartesian2d<RangedCoordf64, RangedCoordf64>>,
+    obstacles: &[ObstacleShape],
+) -> Result<(), PlotError> {
+    let (fill, edge) = (rgb(color::OBSTACLE), rgb(color::OBSTACLE_EDGE));
+    for o in obstacles {
+        let corners: Vec<(f64, f64)> = match o {
+            ObstacleShape::Circle { center, radius } => (0..96)
+                .map(|k| {
+                    let (s, c) = (k as f64 * std::f64::consts::TAU / 96.0).sin_cos();
+                    (center.x + radius * c, center.y + radius * s)
+                })
+                .collect(),
+            ObstacleShape::Segment { a, b } => {
+                chart
+                    .draw_series(LineSeries::new(
+                        [(a.x, a.y), (b.x, b.y)],
+                        edge.stroke_width(3),
+                    ))
+                    .map_err(err)?;
+                continue;
+            }
+            _ => o
+                .outline()
+                .unwrap_or_default()
+                .iter()
+                .map(|p| (p.x, p.y))
+                .collect(),
+        };
+        chart
+            .draw_series(std::iter::once(Polygon::new(
+                corners.clone(),
+                fill.filled(),
+            )))
+            .map_err(err)?;
+        let mut ring = corners;
+        ring.push(ring[0]);
+        chart
+            .draw_series(LineSeries::new(ring, edge.stroke_width(1)))
+            .map_err(err)?;
+    }
+    Ok(())
+}
+
 /// One panel of [`plot_run`].
 type Panel<'b> = DrawingArea<BitMapBackend<'b>, plotters::coord::Shift>;
 
@@ -223,6 +271,7 @@ impl RunPlot<'_, '_> {
                 }))
                 .map_err(err)?;
         }
+        draw_obstacles(&mut chart, input.obstacles)?;
         let mut labelled = vec![false; input.kind_names.len() + 1];
         for &i in &self.chosen {
             let (kind, path) = &paths[i];
@@ -580,6 +629,7 @@ mod tests {
                 boundary: Boundary::SeedJump,
             },
             sources: &[],
+            obstacles: &[],
             paths: &paths,
             kind_names: &["2b".to_string()],
             title: "t",
@@ -596,5 +646,66 @@ mod tests {
             .count();
         assert!(drawn > 1000, "the path is drawn: {drawn} pixels");
         assert_eq!(stray, 0, "{stray} pixels of the path above the charts");
+    }
+
+    /// Obstacles are drawn in grey on the paths panel, in proportion to their area: a box of
+    /// a quarter of the world covers about a quarter of the panel's plotting area, a disc and
+    /// a segment add more, and without obstacles there is no obstacle grey at all.
+    #[test]
+    fn obstacles_are_drawn_grey_on_the_paths_panel() {
+        let paths = vec![(
+            0usize,
+            vec![(0, DVec2::new(0.2, 0.2)), (1, DVec2::new(0.3, 0.2))],
+        )];
+        let quarter = ObstacleShape::Rect {
+            center: DVec2::splat(1.5),
+            half_size: DVec2::splat(0.5),
+            angle: 0.0,
+        };
+        let more = [
+            quarter.clone(),
+            ObstacleShape::Circle {
+                center: DVec2::new(0.5, 1.5),
+                radius: 0.3,
+            },
+            ObstacleShape::Segment {
+                a: DVec2::new(0.2, 0.6),
+                b: DVec2::new(0.8, 0.6),
+            },
+        ];
+        let grey = |obstacles: &[ObstacleShape]| {
+            let input = PlotInput {
+                bounds: WorldBounds {
+                    min: DVec2::ZERO,
+                    max: DVec2::splat(2.0),
+                    boundary: Boundary::Walls,
+                },
+                sources: &[],
+                obstacles,
+                paths: &paths,
+                kind_names: &["2b".to_string()],
+                title: "t",
+            };
+            let canvas = plot_run(&input, 800, 500).unwrap();
+            let fill = (0..800)
+                .flat_map(|i| (0..500).map(move |j| (i, j)))
+                .filter(|&(i, j)| canvas.pixel(i, j) == color::OBSTACLE)
+                .count();
+            let edge = (0..800)
+                .flat_map(|i| (0..500).map(move |j| (i, j)))
+                .filter(|&(i, j)| canvas.pixel(i, j) == color::OBSTACLE_EDGE)
+                .count();
+            (fill, edge)
+        };
+        assert_eq!(grey(&[]), (0, 0));
+        // The paths panel is 440 px wide and about 470 high, its plotting area some 370 × 380.
+        let (box_fill, box_edge) = grey(std::slice::from_ref(&quarter));
+        assert!((25_000..45_000).contains(&box_fill), "{box_fill}");
+        assert!(box_edge > 400, "{box_edge}");
+        let (all_fill, all_edge) = grey(&more);
+        let disc = all_fill - box_fill;
+        // π 0.3² / 4 of the area is about 7% of it: some 9,000 pixels.
+        assert!((6_000..13_000).contains(&disc), "{disc}");
+        assert!(all_edge > box_edge + 300, "{all_edge}");
     }
 }

@@ -61,10 +61,13 @@ pub enum ScenarioError {
         message: String,
     },
     /// A value parses but makes no sense.
-    #[error("{}: {field}: {message}", path.display())]
+    #[error("{}{}: {field}: {message}", path.display(), at_line(*at))]
     Invalid {
         /// The file.
         path: PathBuf,
+        /// The line and column (from 1) where the field is written, when the file holds it;
+        /// for a field that the file leaves to its default, where the value holding it is.
+        at: Option<(usize, usize)>,
         /// The field path, as `--set` spells it.
         field: String,
         /// What is wrong.
@@ -78,6 +81,23 @@ pub enum ScenarioError {
         /// What is wrong.
         message: String,
     },
+}
+
+fn at_line(at: Option<(usize, usize)>) -> String {
+    at.map_or(String::new(), |(line, col)| format!(":{line}:{col}"))
+}
+
+impl ScenarioError {
+    /// This error with the line and column of its field in `text`, the file it came from.
+    pub(crate) fn located(mut self, text: &[u8]) -> Self {
+        if let ScenarioError::Invalid { at, field, .. } = &mut self
+            && at.is_none()
+            && let Ok(text) = std::str::from_utf8(text)
+        {
+            *at = crate::locate::locate(text, field);
+        }
+        self
+    }
 }
 
 fn at_field(field: &str) -> String {

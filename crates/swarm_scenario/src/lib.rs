@@ -27,6 +27,7 @@
 mod error;
 mod kinds;
 mod load;
+mod locate;
 mod overrides;
 pub mod population;
 mod raw;
@@ -49,5 +50,5 @@ pub use sweep::{
 };
 pub use validate::{
     DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_STEPS, MAX_VEHICLE_ENTRIES,
-    Scenario, agent_rng, derive_seed, human_bytes, load, validate,
+    Scenario, agent_rng, derive_seed, human_bytes, load, load_text, validate,
 };

@@ -19,6 +19,14 @@ pub struct Override {
     value: Value,
 }
 
+/// Whether field path `inner` lies strictly inside `outer` (`vehicles[0].gain` inside
+/// `vehicles[0]` or `vehicles`).
+pub(crate) fn path_inside(outer: &str, inner: &str) -> bool {
+    inner
+        .strip_prefix(outer)
+        .is_some_and(|rest| rest.starts_with(['.', '[']))
+}
+
 #[derive(Clone, Debug, PartialEq)]
 enum Segment {
     Field(String),

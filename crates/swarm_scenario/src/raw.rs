@@ -464,6 +464,9 @@ pub struct RawRender {
     /// How vehicles are drawn: the seed's full look, small glyphs, or a density image.
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub style: Option<RenderStyle>,
+    /// Draw each proximity sensor's ray, to what it senses or to its range.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub rays: Option<bool>,
 }
 
 /// How vehicles are drawn.

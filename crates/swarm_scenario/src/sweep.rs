@@ -190,6 +190,7 @@ pub struct Sweep {
 fn err(path: &Path, field: &str, message: impl Into<String>) -> ScenarioError {
     ScenarioError::Invalid {
         path: path.to_path_buf(),
+        at: None,
         field: field.to_string(),
         message: message.into(),
     }
@@ -197,11 +198,7 @@ fn err(path: &Path, field: &str, message: impl Into<String>) -> ScenarioError {
 
 /// Why two parameter paths may not both be varied: the same field, or one inside the other.
 fn overlap(a: &str, b: &str) -> Option<&'static str> {
-    let inside = |outer: &str, inner: &str| {
-        inner
-            .strip_prefix(outer)
-            .is_some_and(|rest| rest.starts_with(['.', '[']))
-    };
+    let inside = crate::overrides::path_inside;
     if a == b {
         Some("repeats")
     } else if inside(a, b) {

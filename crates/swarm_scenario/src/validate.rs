@@ -281,6 +281,7 @@ impl Checker<'_> {
     fn err(&self, field: impl Into<String>, message: impl Into<String>) -> ScenarioError {
         ScenarioError::Invalid {
             path: self.path.to_path_buf(),
+            at: None,
             field: field.into(),
             message: message.into(),
         }
@@ -1231,10 +1232,34 @@ pub fn load(
     limits: Limits,
 ) -> Result<(Vec<u8>, Scenario), ScenarioError> {
     let bytes = crate::load::read_scenario_file(path)?;
-    let raw = crate::load::parse_scenario(path, &bytes)?;
-    // Values are checked before overrides too, so a NaN in the file is reported as such.
-    validate(path, raw.clone(), limits)?;
-    let raw = crate::overrides::apply_overrides(&raw, overrides)?;
-    let scenario = validate(path, raw, limits)?;
+    let scenario = load_text(path, &bytes, overrides, limits)?;
     Ok((bytes, scenario))
+}
+
+/// Parses, overrides and validates scenario text; `path` only names the source in errors.
+///
+/// A value the file holds is checked before the overrides too, so a NaN in the file is
+/// reported as such, and its error names the line and column where the file writes it. An
+/// error in a field that an override set names no line, since the file does not hold it.
+pub fn load_text(
+    path: &Path,
+    bytes: &[u8],
+    overrides: &[crate::Override],
+    limits: Limits,
+) -> Result<Scenario, ScenarioError> {
+    let raw = crate::load::parse_scenario(path, bytes)?;
+    validate(path, raw.clone(), limits).map_err(|e| e.located(bytes))?;
+    let raw = crate::overrides::apply_overrides(&raw, overrides)?;
+    validate(path, raw, limits).map_err(|e| {
+        let overridden = match &e {
+            ScenarioError::Invalid { field, .. } => overrides.iter().any(|o| {
+                let set = o.path_string();
+                set == *field
+                    || crate::overrides::path_inside(&set, field)
+                    || crate::overrides::path_inside(field, &set)
+            }),
+            _ => false,
+        };
+        if overridden { e } else { e.located(bytes) }
+    })
 }

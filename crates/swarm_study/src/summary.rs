@@ -22,15 +22,23 @@ pub enum Metric {
     MeanSpeed,
     /// The fraction of records in which a vehicle is nearer a source than `near`.
     TimeNear,
+    /// Vehicles touching an obstacle or a wall, counted every step and summed over the run
+    /// (`run.json`'s `contacts.obstacle`; 0 for a run without bodies).
+    WallContacts,
+    /// Pairs of vehicles in contact, counted every step and summed over the run
+    /// (`run.json`'s `contacts.vehicle_pairs`; 0 for a run without contacts).
+    VehicleContacts,
 }
 
 impl Metric {
     /// Every metric, in column order.
-    pub const ALL: [Metric; 4] = [
+    pub const ALL: [Metric; 6] = [
         Metric::FinalDistance,
         Metric::MeanDistance,
         Metric::MeanSpeed,
         Metric::TimeNear,
+        Metric::WallContacts,
+        Metric::VehicleContacts,
     ];
 
     /// Its name, as `--metric` and the summary's header spell it.
@@ -40,6 +48,8 @@ impl Metric {
             Metric::MeanDistance => "mean_distance",
             Metric::MeanSpeed => "mean_speed",
             Metric::TimeNear => "time_near",
+            Metric::WallContacts => "wall_contacts",
+            Metric::VehicleContacts => "vehicle_contacts",
         }
     }
 }
@@ -72,6 +82,10 @@ pub struct Metrics {
     pub mean_speed: f64,
     /// [`Metric::TimeNear`].
     pub time_near: f64,
+    /// [`Metric::WallContacts`].
+    pub wall_contacts: u64,
+    /// [`Metric::VehicleContacts`].
+    pub vehicle_contacts: u64,
 }
 
 impl Metrics {
@@ -82,6 +96,8 @@ impl Metrics {
             Metric::MeanDistance => self.mean_distance,
             Metric::MeanSpeed => self.mean_speed,
             Metric::TimeNear => self.time_near,
+            Metric::WallContacts => self.wall_contacts as f64,
+            Metric::VehicleContacts => self.vehicle_contacts as f64,
         }
     }
 
@@ -128,6 +144,7 @@ impl Metrics {
             .flatten()
             .map(|(step, p)| swarm_core::nearest_source_distance(sources, &bounds, *step, *p))
             .collect();
+        let contacts = run.manifest()?.contacts.unwrap_or_default();
         Ok(Metrics {
             final_distance: finals.iter().sum::<f64>() / finals.len().max(1) as f64,
             mean_distance: dist_sum / dist_n as f64,
@@ -137,6 +154,8 @@ impl Metrics {
                 0.0
             },
             time_near: near_n as f64 / dist_n as f64,
+            wall_contacts: contacts.obstacle,
+            vehicle_contacts: contacts.vehicle_pairs,
         })
     }
 }
@@ -162,7 +181,12 @@ pub fn summary_csv(index: &SweepIndex, metrics: &[Metrics]) -> String {
             csv.push_str(&csv_field(&v.to_text()));
         }
         for metric in Metric::ALL {
-            csv.push_str(&format!(",{}", m.get(metric)));
+            match metric {
+                // Counts, written as integers.
+                Metric::WallContacts => csv.push_str(&format!(",{}", m.wall_contacts)),
+                Metric::VehicleContacts => csv.push_str(&format!(",{}", m.vehicle_contacts)),
+                _ => csv.push_str(&format!(",{}", m.get(metric))),
+            }
         }
         csv.push('\n');
     }
@@ -189,7 +213,9 @@ mod tests {
         }
         let err = "speed".parse::<Metric>().unwrap_err().to_string();
         assert!(
-            err.contains("final_distance, mean_distance, mean_speed, time_near"),
+            err.contains(
+                "final_distance, mean_distance, mean_speed, time_near, wall_contacts, vehicle_contacts"
+            ),
             "{err}"
         );
     }

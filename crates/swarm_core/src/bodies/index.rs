@@ -319,35 +319,74 @@ impl<F: Real> NeighbourIndex<F> {
         reach: F,
         f: &mut impl FnMut(usize, F, F),
     ) {
-        let torus = self.torus;
-        let mut cell = |c: usize| {
-            for j in self.start[c] as usize..self.start[c + 1] as usize {
-                let (mut dx, mut dy) = (x[j] - p[0], y[j] - p[1]);
-                if let Some((size, half)) = torus {
-                    dx = near_image(dx, size[0], half[0]);
-                    dy = near_image(dy, size[1], half[1]);
-                }
+        self.for_each_range(p, reach, &mut |lo, hi| {
+            for j in lo..hi {
+                let (dx, dy) = self.offset_in(x, y, j, p);
                 f(j, dx, dy);
             }
-        };
+        });
+    }
+
+    /// Calls `f(lo, hi)` for runs of sorted places `lo..hi` that together hold every body in
+    /// the cells within `reach` of `p`, in the index's order: neighbouring cells of a row are
+    /// contiguous in the sorted arrays, so a query of 3 × 3 cells is 3 runs.
+    #[inline]
+    pub(crate) fn for_each_range(&self, p: [F; 2], reach: F, f: &mut impl FnMut(usize, usize)) {
         let (mut xs, mut ys) = ([0usize; 8], [0usize; 8]);
+        let start = &self.start;
         if let (Some(nx), Some(ny)) = (
             self.axis_list(p[0] - reach, p[0] + reach, 0, &mut xs),
             self.axis_list(p[1] - reach, p[1] + reach, 1, &mut ys),
         ) {
-            // The common case, a few cells a side, in plain loops.
+            // The common case, a few cells a side: each row's cells in runs without a wrap.
             for &cy in &ys[..ny] {
-                for &cx in &xs[..nx] {
-                    cell(cy * self.dims[0] + cx);
+                let row = cy * self.dims[0];
+                let mut k = 0;
+                while k < nx {
+                    let first = xs[k];
+                    let mut last = first;
+                    while k + 1 < nx && xs[k + 1] == last + 1 {
+                        k += 1;
+                        last += 1;
+                    }
+                    k += 1;
+                    f(start[row + first] as usize, start[row + last + 1] as usize);
                 }
             }
             return;
         }
         self.axis_cells(p[1] - reach, p[1] + reach, 1, |cy| {
             self.axis_cells(p[0] - reach, p[0] + reach, 0, |cx| {
-                cell(cy * self.dims[0] + cx)
+                let c = cy * self.dims[0] + cx;
+                f(start[c] as usize, start[c + 1] as usize)
             });
         });
+    }
+
+    /// The offset from `p` to `(x[j], y[j])`, at its nearest image on a torus.
+    #[inline(always)]
+    pub(crate) fn offset_in(&self, x: &[F], y: &[F], j: usize, p: [F; 2]) -> (F, F) {
+        let (mut dx, mut dy) = (x[j] - p[0], y[j] - p[1]);
+        if let Some((size, half)) = self.torus {
+            dx = near_image(dx, size[0], half[0]);
+            dy = near_image(dy, size[1], half[1]);
+        }
+        (dx, dy)
+    }
+
+    /// Appends to `out` the sorted place of every body in the cells within `reach` of `p`
+    /// whose id is not `own`: a superset of the bodies within `reach`, in query order.
+    pub(crate) fn collect_near(&self, p: [F; 2], reach: F, own: u32, out: &mut Vec<u32>) {
+        self.for_each_range(p, reach, &mut |lo, hi| {
+            out.extend((lo as u32..hi as u32).filter(|&j| self.id[j as usize] != own));
+        });
+    }
+
+    /// The offset from `p` to the centre of the body in sorted place `j`, at its nearest image
+    /// on a torus: what [`NeighbourIndex::for_each_near`] passes for it, bit for bit.
+    #[inline]
+    pub(crate) fn offset(&self, j: usize, p: [F; 2]) -> (F, F) {
+        self.offset_in(&self.x, &self.y, j, p)
     }
 
     /// The sorted centres, x and y.

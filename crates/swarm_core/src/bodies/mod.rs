@@ -63,6 +63,12 @@ pub struct ContactCounts {
     pub vehicle_pairs: u64,
     /// Vehicles touching an obstacle or a wall before being pushed back.
     pub obstacle: u64,
+    /// Pairs (i, j ≠ i) that the contact rounds examined, summed over bodies and rounds:
+    /// every other body in the index cells a body's query covers, near or not.
+    pub examined: u64,
+    /// Of those, the pairs within contact distance, which move their bodies; each contact
+    /// counts once for each of its two bodies.
+    pub touching: u64,
 }
 
 /// The most entries the obstacle grid's cell lists hold, unless the obstacles themselves are
@@ -325,10 +331,35 @@ pub(crate) struct BodyView<'a, F: Real> {
 }
 
 impl<F: Real> BodyView<'_, F> {
+    /// How far around a vehicle's centre its proximity sensors can see another body's
+    /// centre: the farthest sensor's distance plus its range, plus the largest body radius.
+    pub(crate) fn reach(&self, sensors: &[crate::model::SensorModel<F>]) -> F {
+        let mut reach = F::ZERO;
+        for s in sensors {
+            if let Some(ray) = s.proximity {
+                let r = (s.x * s.x + s.y * s.y).sqrt() + ray.range;
+                if r > reach {
+                    reach = r;
+                }
+            }
+        }
+        reach + self.index.max_radius()
+    }
+
+    /// Appends to `out` every other vehicle's body that a proximity sensor of the vehicle
+    /// `own` at `c` may see, `reach` being [`BodyView::reach`]; the candidates of
+    /// [`BodyView::proximity`].
+    pub(crate) fn candidates(&self, own: u32, c: [F; 2], reach: F, out: &mut Vec<u32>) {
+        self.index.collect_near(c, reach, own, out);
+    }
+
     /// A proximity sensor's reading: the sensor at `o` looks along the unit direction `u`
-    /// for `range`, on the vehicle `own` (whose body it does not see).
+    /// for `range`, and sees the walls, the obstacles and the bodies in sorted places
+    /// `candidates` (those of [`BodyView::candidates`], which hold every body its ray can
+    /// reach; the rest cannot lower the reading's minimum, so the order and any extra
+    /// candidates change no bit).
     #[inline]
-    pub(crate) fn proximity(&self, own: u32, o: [F; 2], u: [F; 2], range: F) -> F {
+    pub(crate) fn proximity(&self, candidates: &[u32], o: [F; 2], u: [F; 2], range: F) -> F {
         let d = [u[0] * range, u[1] * range];
         let mut t = self.model.wall_ray(o, d);
         for prim in self.model.near(o) {
@@ -338,33 +369,31 @@ impl<F: Real> BodyView<'_, F> {
                 t = h;
             }
         }
-        let (radii, ids) = self.index.radii_ids();
-        let reach = range + self.index.max_radius();
-        self.index.for_each_near(o, reach, |j, cx, cy| {
-            if ids[j] == own {
-                return;
-            }
+        let (radii, _) = self.index.radii_ids();
+        let a = range * range;
+        for &j in candidates {
+            let j = j as usize;
             // The body's centre is at (cx, cy) from the sensor.
+            let (cx, cy) = self.index.offset(j, o);
             let r = radii[j];
             let cc = cx * cx + cy * cy - r * r;
             if cc <= F::ZERO {
                 t = F::ZERO;
-                return;
+                continue;
             }
             let b = -(cx * d[0] + cy * d[1]);
             if b >= F::ZERO {
-                return;
+                continue;
             }
-            let a = range * range;
             let disc = b * b - a * cc;
             if disc < F::ZERO {
-                return;
+                continue;
             }
             let h = (-b - disc.sqrt()) / a;
             if h < t {
                 t = h;
             }
-        });
+        }
         F::ONE - t
     }
 
@@ -421,8 +450,6 @@ pub(crate) struct BodyScratch<F: Real> {
     index: NeighbourIndex<F>,
     x: Vec<F>,
     y: Vec<F>,
-    next_x: Vec<F>,
-    next_y: Vec<F>,
 }
 
 impl<F: Real> Default for BodyScratch<F> {
@@ -432,8 +459,6 @@ impl<F: Real> Default for BodyScratch<F> {
             index: NeighbourIndex::default(),
             x: Vec::new(),
             y: Vec::new(),
-            next_x: Vec::new(),
-            next_y: Vec::new(),
         }
     }
 }
@@ -523,6 +548,8 @@ pub(crate) fn resolve_contacts<F: Real>(
     let mut pairs = 0u64;
     let holds = !model.prims.is_empty() || model.walls.is_some();
     let mut first_touches = None;
+    counts.examined = 0;
+    counts.touching = 0;
     if let Some(contacts) = model.contacts {
         let index = &mut scratch.index;
         index.build(&scratch.bodies, model.world);
@@ -535,63 +562,68 @@ pub(crate) fn resolve_contacts<F: Real>(
         let (radii, ids) = index.radii_ids();
         let reach = index.max_radius();
         let half = F::from_f64(0.5);
-        let mut moves = vec![([F::ZERO; 2], 0u32); n];
+        // Per body and round: its new centre, the overlaps it starts of the pairs (i, j > i),
+        // the pairs it examined and those in contact, and whether it touched an obstacle.
+        let mut moves = vec![([F::ZERO; 2], 0u32, [0u32; 2], false); n];
+        let (mut examined, mut touching_pairs) = (0u64, 0u64);
         for round in 0..contacts.iterations {
             let (x, y) = (&scratch.x, &scratch.y);
             fill(parallel, &mut moves, part, |i, out| {
                 let p = [x[i], y[i]];
                 let ri = radii[i];
                 let (mut sx, mut sy, mut overlaps) = (F::ZERO, F::ZERO, 0u32);
-                index.for_each_near_in(x, y, p, ri + reach, &mut |j, dx, dy| {
-                    if j == i {
-                        return;
+                let (mut seen, mut near) = (0u32, 0u32);
+                index.for_each_range(p, ri + reach, &mut |lo, hi| {
+                    // The sums in registers for the run; the closure's captures are not.
+                    let (mut ax, mut ay, mut ov, mut nr) = (sx, sy, overlaps, near);
+                    for j in lo..hi {
+                        let (dx, dy) = index.offset_in(x, y, j, p);
+                        let rr = ri + radii[j];
+                        let d2 = dx * dx + dy * dy;
+                        if d2 >= rr * rr || j == i {
+                            continue;
+                        }
+                        nr += 1;
+                        ov += u32::from(j > i);
+                        // (dx, dy) runs from i to j; i moves the other way.
+                        if d2 > F::ZERO {
+                            let d = d2.sqrt();
+                            let s = half * (rr - d) / d;
+                            ax += -dx * s;
+                            ay += -dy * s;
+                        } else {
+                            // Coincident centres part along x, by id.
+                            let away = if ids[i] < ids[j] { -half } else { half };
+                            ax += away * rr;
+                        }
                     }
-                    // (dx, dy) runs from i to j; i moves the other way.
-                    let rr = ri + radii[j];
-                    let d2 = dx * dx + dy * dy;
-                    if d2 >= rr * rr {
-                        return;
-                    }
-                    if j > i {
-                        overlaps += 1;
-                    }
-                    if d2 > F::ZERO {
-                        let d = d2.sqrt();
-                        let s = half * (rr - d) / d;
-                        sx += -dx * s;
-                        sy += -dy * s;
-                    } else {
-                        let away = if ids[i] < ids[j] { -half } else { half };
-                        sx += away * rr;
-                    }
+                    // Every other body of the run; i itself is in its own cell's run.
+                    seen += (hi - lo) as u32 - u32::from((lo..hi).contains(&i));
+                    (sx, sy, overlaps, near) = (ax, ay, ov, nr);
                 });
-                *out = ([sx, sy], overlaps);
+                // Obstacles and walls hold in every round, so that bodies pressed against
+                // them push back on the others.
+                let p = [p[0] + sx, p[1] + sy];
+                let (p, touched) = if holds { model.hold(p, ri) } else { (p, false) };
+                *out = (p, overlaps, [seen, near], touched);
             });
             if round == 0 {
                 pairs = moves.iter().map(|m| u64::from(m.1)).sum();
             }
-            scratch.next_x.clear();
-            scratch.next_y.clear();
-            let mut touching = 0u64;
-            for (i, (m, _)) in moves.iter().enumerate() {
-                // Obstacles and walls hold in every round, so that bodies pressed against
-                // them push back on the others.
-                let p = [scratch.x[i] + m[0], scratch.y[i] + m[1]];
-                let (p, touched) = if holds {
-                    model.hold(p, radii[i])
-                } else {
-                    (p, false)
-                };
-                touching += u64::from(touched);
-                scratch.next_x.push(p[0]);
-                scratch.next_y.push(p[1]);
+            for m in &moves {
+                examined += u64::from(m.2[0]);
+                touching_pairs += u64::from(m.2[1]);
             }
             if round == 0 {
-                first_touches = Some(touching);
+                first_touches = Some(moves.iter().filter(|m| m.3).count() as u64);
             }
-            std::mem::swap(&mut scratch.x, &mut scratch.next_x);
-            std::mem::swap(&mut scratch.y, &mut scratch.next_y);
+            for (i, m) in moves.iter().enumerate() {
+                scratch.x[i] = m.0[0];
+                scratch.y[i] = m.0[1];
+            }
         }
+        counts.examined = examined;
+        counts.touching = touching_pairs;
         // Back into the order of the query.
         for g in 0..n {
             let s = scratch.index.slot_of(g);

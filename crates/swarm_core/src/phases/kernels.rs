@@ -81,6 +81,19 @@ pub(crate) fn sense<F: Real, const S: usize>(
         (x[i], y[i], sin[i], cos[i]) = (pos[i].x, pos[i].y, trig[i].sin, trig[i].cos);
     }
     let mut readings = [[F::ZERO; LANES]; S];
+    // The other bodies each lane's proximity sensors may see, found once for all of them:
+    // lane i's are `near[ends[i]..ends[i + 1]]`.
+    let mut near = Vec::new();
+    let mut ends = [0usize; LANES + 1];
+    if let Some(view) = &cx.bodies
+        && kind.sensors[..S].iter().any(|s| s.proximity.is_some())
+    {
+        let reach = view.reach(&kind.sensors[..S]);
+        for i in 0..live {
+            view.candidates(ids[i].0, [x[i], y[i]], reach, &mut near);
+            ends[i + 1] = near.len();
+        }
+    }
     for (k, acc) in readings.iter_mut().enumerate() {
         let sensor = &kind.sensors[k];
         let (mut wx, mut wy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
@@ -93,7 +106,8 @@ pub(crate) fn sense<F: Real, const S: usize>(
                 for i in 0..live {
                     let ux = cos[i] * ray.cos - sin[i] * ray.sin;
                     let uy = sin[i] * ray.cos + cos[i] * ray.sin;
-                    acc[i] = view.proximity(ids[i].0, [wx[i], wy[i]], [ux, uy], ray.range);
+                    let seen = &near[ends[i]..ends[i + 1]];
+                    acc[i] = view.proximity(seen, [wx[i], wy[i]], [ux, uy], ray.range);
                 }
             }
             for v in acc.iter_mut() {
