@@ -650,7 +650,7 @@ mod tests {
 
     /// Obstacles are drawn in grey on the paths panel, in proportion to their area: a box of
     /// a quarter of the world covers about a quarter of the panel's plotting area, a disc and
-    /// a segment add more, and without obstacles there is no obstacle grey at all.
+    /// a segment add more, and without obstacles there is no obstacle fill at all.
     #[test]
     fn obstacles_are_drawn_grey_on_the_paths_panel() {
         let paths = vec![(
@@ -697,11 +697,13 @@ mod tests {
                 .count();
             (fill, edge)
         };
-        assert_eq!(grey(&[]), (0, 0));
+        // The edge's grey also appears in antialiased text; the fill's does not.
+        let (none_fill, none_edge) = grey(&[]);
+        assert_eq!(none_fill, 0);
         // The paths panel is 440 px wide and about 470 high, its plotting area some 370 × 380.
         let (box_fill, box_edge) = grey(std::slice::from_ref(&quarter));
         assert!((25_000..45_000).contains(&box_fill), "{box_fill}");
-        assert!(box_edge > 400, "{box_edge}");
+        assert!(box_edge > none_edge + 400, "{box_edge}");
         let (all_fill, all_edge) = grey(&more);
         let disc = all_fill - box_fill;
         // π 0.3² / 4 of the area is about 7% of it: some 9,000 pixels.
