@@ -144,7 +144,12 @@ impl Metrics {
             .flatten()
             .map(|(step, p)| swarm_core::nearest_source_distance(sources, &bounds, *step, *p))
             .collect();
-        let contacts = run.manifest()?.contacts.unwrap_or_default();
+        // Contacts are counted only where bodies resolve; `run.json` holds the sums.
+        let contacts = if scenario.config.resolves_bodies() {
+            run.manifest()?.contacts.unwrap_or_default()
+        } else {
+            Default::default()
+        };
         Ok(Metrics {
             final_distance: finals.iter().sum::<f64>() / finals.len().max(1) as f64,
             mean_distance: dist_sum / dist_n as f64,
