@@ -47,8 +47,11 @@ def test_messages_name_file_line_column_and_field(tmp_path):
     file.write_text("(steps: 1, seed: 1,\n vehicles: [(kind: \"2b\", count: 3, colour: 1)])")
     with pytest.raises(swarm.SwarmError, match=r"bad\.ron:2:\d+: .*colour.*vehicles\[0\]"):
         swarm.load(file)
-    with pytest.raises(swarm.SwarmError, match=r"<string>: vehicles\[0\]\.kind: unknown kind"):
-        swarm.Scenario.from_str("(steps: 1, seed: 1, vehicles: [(kind: \"2x\", count: 3)])")
+    # A value that parses but is refused names where the file writes it, too.
+    text = "(steps: 1, seed: 1, vehicles: [(kind: \"2x\", count: 3)])"
+    column = text.index('"2x"') + 1
+    with pytest.raises(swarm.SwarmError, match=rf"<string>:1:{column}: vehicles\[0\]\.kind: unknown kind"):
+        swarm.Scenario.from_str(text)
 
 
 @pytest.mark.parametrize(
