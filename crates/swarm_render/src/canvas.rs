@@ -245,9 +245,21 @@ impl Canvas {
         let (ix, iy) = (centre.x.floor(), centre.y.floor());
         let fx = (((centre.x - ix) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
         let fy = (((centre.y - iy) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
-        let (fill_mask, ring_mask) = &sprite.masks[fy * DiscSprite::SUBPIXELS + fx];
+        let (fill_mask, ring_mask) = &sprite.bytes[fy * DiscSprite::SUBPIXELS + fx];
         let spans = &sprite.spans[fy * DiscSprite::SUBPIXELS + fx];
         let side = sprite.side as i64;
+        // The two colours repeated along a row of the sprite, byte by byte.
+        let (mut fills, mut rings) = (
+            [0u8; 3 * DiscSprite::MAX_SIDE],
+            [0u8; 3 * DiscSprite::MAX_SIDE],
+        );
+        for (f, r) in fills[..3 * sprite.side]
+            .chunks_exact_mut(3)
+            .zip(rings[..3 * sprite.side].chunks_exact_mut(3))
+        {
+            f.copy_from_slice(&fill.0);
+            r.copy_from_slice(&ring.0);
+        }
         let (x0, y0) = (ix as i64 - sprite.reach, iy as i64 - sprite.reach);
         let (w, h) = (i64::from(self.width), i64::from(self.height));
         if x0 >= w || y0 >= h || x0 + side <= 0 || y0 + side <= 0 {
@@ -277,18 +289,13 @@ impl Canvas {
                 if p >= q {
                     continue;
                 }
-                let pixels = self.data[3 * pixel(p)..3 * pixel(q)].chunks_exact_mut(3);
-                let fills = &fill_mask[mask(p)..mask(q)];
-                if ring_mask.is_empty() {
-                    for (px, &cf) in pixels.zip(fills) {
-                        blend_pixel(px, fill, cf);
-                    }
-                } else {
-                    let rings = &ring_mask[mask(p)..mask(q)];
-                    for ((px, &cf), &cr) in pixels.zip(fills).zip(rings) {
-                        blend_pixel(px, fill, cf);
-                        blend_pixel(px, ring, cr);
-                    }
+                // Byte by byte over the run, each channel with its pixel's coverage, which
+                // the compiler vectorises; fill first, then ring, as pixel by pixel.
+                let bytes = &mut self.data[3 * pixel(p)..3 * pixel(q)];
+                let n = bytes.len();
+                blend_bytes(bytes, &fills[..n], &fill_mask[3 * mask(p)..3 * mask(q)]);
+                if !ring_mask.is_empty() {
+                    blend_bytes(bytes, &rings[..n], &ring_mask[3 * mask(p)..3 * mask(q)]);
                 }
             }
             for px in self.data[3 * pixel(a)..3 * pixel(b)].chunks_exact_mut(3) {
@@ -342,9 +349,9 @@ pub struct DiscSprite {
     direct: Option<(DVec2, Option<f64>)>,
     side: usize,
     reach: i64,
-    /// Per sub-pixel offset: fill coverage and ring coverage, `side × side` each (the ring
-    /// empty when there is none).
-    masks: Vec<(Vec<u8>, Vec<u8>)>,
+    /// Per sub-pixel offset: fill coverage and ring coverage, `side × side` pixels each, each
+    /// pixel's byte repeated for its three channels (the ring empty when there is none).
+    bytes: Vec<(Vec<u8>, Vec<u8>)>,
     /// Per sub-pixel offset and row: the columns holding any coverage.
     spans: Vec<Vec<RowSpan>>,
 }
@@ -362,8 +369,12 @@ impl DiscSprite {
     /// Sub-pixel positions per axis: the centre is placed to within 1/8 pixel.
     pub const SUBPIXELS: usize = 4;
 
-    /// The largest reach in pixels rasterised ahead: 16 tables of 2 × 262² bytes, 2.2 MB.
+    /// The largest reach in pixels rasterised ahead: 16 tables of 2 × 258² pixels, three
+    /// bytes each, 6.4 MB.
     pub const MAX_REACH: i64 = 128;
+
+    /// The largest side of a sprite rasterised ahead.
+    const MAX_SIDE: usize = 2 * Self::MAX_REACH as usize + 2;
 
     /// Rasterises an ellipse with semi-axes `radii` and, when `ring_width` is given, a ring
     /// of that many pixels along its edge.
@@ -376,7 +387,7 @@ impl DiscSprite {
                 direct: Some((radii, ring_width)),
                 side: 0,
                 reach: 0,
-                masks: Vec::new(),
+                bytes: Vec::new(),
                 spans: Vec::new(),
             };
         }
@@ -441,11 +452,13 @@ impl DiscSprite {
                 spans.push(rows);
             }
         }
+        let triple = |m: &Vec<u8>| m.iter().flat_map(|&c| [c; 3]).collect::<Vec<u8>>();
+        let bytes = masks.iter().map(|(f, r)| (triple(f), triple(r))).collect();
         DiscSprite {
             direct: None,
             side,
             reach,
-            masks,
+            bytes,
             spans,
         }
     }
@@ -498,6 +511,18 @@ impl Mask {
 
     /// Adds a round dot of `radius` pixels at `centre` with peak coverage `opacity`.
     pub fn dot(&mut self, centre: DVec2, radius: f64, opacity: f32) {
+        self.dot_with(centre, radius, opacity, |_, _| {});
+    }
+
+    /// [`Mask::dot`], calling `raised(k, coverage)` for every pixel `k` (row-major) whose
+    /// coverage it raised.
+    fn dot_with(
+        &mut self,
+        centre: DVec2,
+        radius: f64,
+        opacity: f32,
+        mut raised: impl FnMut(usize, u8),
+    ) {
         if !(centre.is_finite() && radius.is_finite()) {
             return;
         }
@@ -511,9 +536,43 @@ impl Mask {
                 let coverage = (0.5 - d).clamp(0.0, 1.0) as f32 * opacity;
                 let v = (coverage * 255.0 + 0.5) as u8;
                 let k = j * self.width as usize + i;
-                self.data[k] = self.data[k].max(v);
+                if v > self.data[k] {
+                    self.data[k] = v;
+                    raised(k, v);
+                }
             }
         }
+    }
+
+    /// [`Mask::dot`], keeping `layer` equal to `base` blended with `color` through this mask
+    /// (what [`Canvas::blend_mask`] of `base` gives): only the pixels the dot raised are
+    /// blended again, each from its `base` pixel.
+    pub fn dot_onto(
+        &mut self,
+        layer: &mut Canvas,
+        base: &Canvas,
+        color: Rgb,
+        centre: DVec2,
+        radius: f64,
+        opacity: f32,
+    ) {
+        self.dot_with(centre, radius, opacity, |k, v| {
+            let px = &mut layer.data[3 * k..3 * k + 3];
+            px.copy_from_slice(&base.data[3 * k..3 * k + 3]);
+            blend_pixel(px, color, v);
+        });
+    }
+}
+
+/// Blends `colors` over `bytes` with the coverage `cover` of each, byte for byte: what
+/// [`blend_pixel`] gives, since its formula leaves a byte as it is at coverage 0 and makes it
+/// the colour at 255 without the two special cases, which keeps the loop free of branches.
+#[inline(always)]
+fn blend_bytes(bytes: &mut [u8], colors: &[u8], cover: &[u8]) {
+    for ((d, &c), &m) in bytes.iter_mut().zip(colors).zip(cover) {
+        // At most 255 · 255 + 127, within 16 bits.
+        let (a, d16, c16) = (u16::from(m), u16::from(*d), u16::from(c));
+        *d = ((d16 * (255 - a) + c16 * a + 127) / 255) as u8;
     }
 }
 
@@ -543,7 +602,7 @@ mod tests {
         let (ix, iy) = (centre.x.floor(), centre.y.floor());
         let fx = (((centre.x - ix) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
         let fy = (((centre.y - iy) * sub) as usize).min(DiscSprite::SUBPIXELS - 1);
-        let (fills, rings) = &sprite.masks[fy * DiscSprite::SUBPIXELS + fx];
+        let (fills, rings) = &sprite.bytes[fy * DiscSprite::SUBPIXELS + fx];
         let side = sprite.side as i64;
         let (x0, y0) = (ix as i64 - sprite.reach, iy as i64 - sprite.reach);
         for sy in 0..side {
@@ -553,7 +612,8 @@ mod tests {
                     continue;
                 }
                 let k = (y * i64::from(c.width) + x) as usize;
-                let m = (sy * side + sx) as usize;
+                // Each pixel's coverage, from the first of its three channel bytes.
+                let m = 3 * (sy * side + sx) as usize;
                 blend_pixel(&mut c.data[3 * k..3 * k + 3], fill, fills[m]);
                 if let Some(&r) = rings.get(m) {
                     blend_pixel(&mut c.data[3 * k..3 * k + 3], ring, r);
@@ -714,5 +774,42 @@ mod tests {
         );
         let ink = ink(&c);
         assert!((ink - 200.0).abs() < 4.0, "{ink}");
+    }
+
+    /// Trails kept up to date dot by dot give the layer that blending the whole mask over
+    /// the background gives, byte for byte, after dots that overlap, repeat and leave the
+    /// image.
+    #[test]
+    fn dots_onto_a_layer_equal_blending_the_whole_mask() {
+        let (w, h) = (97, 61);
+        let mut base = Canvas::filled(w, h, Rgb([240, 235, 220]));
+        base.disc(
+            DVec2::new(40.0, 30.0),
+            DVec2::splat(20.0),
+            Some(Rgb([20, 90, 160])),
+            None,
+            0.7,
+        );
+        let (mut a, mut b) = (Mask::new(w, h), Mask::new(w, h));
+        let mut layer = base.clone();
+        let trail = Rgb([60, 60, 60]);
+        for k in 0..400u32 {
+            let t = f64::from(k);
+            let c = DVec2::new(
+                48.0 + 55.0 * (0.11 * t).cos(),
+                30.0 + 36.0 * (0.07 * t).sin(),
+            );
+            let (radius, opacity) = (
+                0.7 + 0.4 * (t * 0.3).sin().abs(),
+                0.2 + 0.6 * ((k % 7) as f32 / 7.0),
+            );
+            a.dot(c, radius, opacity);
+            b.dot_onto(&mut layer, &base, trail, c, radius, opacity);
+        }
+        assert_eq!(a.as_raw(), b.as_raw());
+        let mut whole = base.clone();
+        whole.blend_mask(a.as_raw(), trail);
+        assert!(whole.as_raw() == layer.as_raw(), "the layers differ");
+        assert!(whole.as_raw() != base.as_raw(), "the dots drew nothing");
     }
 }

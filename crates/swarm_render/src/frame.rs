@@ -128,7 +128,9 @@ struct Shared {
 /// Draws frames of one run. It never touches the simulation: it is given poses.
 pub struct Renderer {
     shared: Arc<Shared>,
-    trails: Option<Mask>,
+    /// The trails' coverage, and the static layer with the trails blended through it, kept
+    /// up to date dot by dot so that a frame need not blend the whole mask again.
+    trails: Option<(Mask, Canvas)>,
     trail_dot: (f64, f32),
 }
 
@@ -235,6 +237,12 @@ impl Renderer {
                     .collect()
             })
             .collect();
+        let trails = settings.trails.then(|| {
+            (
+                Mask::new(settings.width, settings.height),
+                background.clone(),
+            )
+        });
         let mut renderer = Renderer {
             shared: Arc::new(Shared {
                 view,
@@ -248,9 +256,7 @@ impl Renderer {
                 bounds: config.bounds,
                 rays,
             }),
-            trails: settings
-                .trails
-                .then(|| Mask::new(settings.width, settings.height)),
+            trails,
             trail_dot,
         };
         renderer.add_trail(start);
@@ -264,23 +270,34 @@ impl Renderer {
 
     /// Adds the current positions to the trails (call once per step).
     pub fn add_trail(&mut self, poses: &[Pose]) {
-        let Some(mask) = &mut self.trails else { return };
+        let Some((mask, layer)) = &mut self.trails else {
+            return;
+        };
         let (radius, opacity) = self.trail_dot;
+        let s = &*self.shared;
         for pose in poses {
-            mask.dot(self.shared.view.to_pixel(pose.position), radius, opacity);
+            let p = s.view.to_pixel(pose.position);
+            mask.dot_onto(layer, &s.background, color::TRAIL, p, radius, opacity);
         }
     }
 
     /// The trail layer's coverage bytes, row by row, when trails are drawn.
     pub fn trail_bytes(&self) -> Option<&[u8]> {
-        self.trails.as_ref().map(Mask::as_raw)
+        self.trails.as_ref().map(|(mask, _)| mask.as_raw())
     }
 
     /// Replaces the trail layer, as saved by [`Renderer::trail_bytes`]. Returns false, and
     /// changes nothing, when the bytes do not fit this renderer.
     pub fn restore_trails(&mut self, bytes: &[u8]) -> bool {
         match &mut self.trails {
-            Some(mask) => mask.restore(bytes),
+            Some((mask, layer)) => {
+                if !mask.restore(bytes) {
+                    return false;
+                }
+                *layer = self.shared.background.clone();
+                layer.blend_mask(mask.as_raw(), color::TRAIL);
+                true
+            }
             None => false,
         }
     }
@@ -294,7 +311,7 @@ impl Renderer {
     pub fn frame(&self, step: u64, poses: Vec<Pose>) -> FrameJob {
         FrameJob {
             shared: Arc::clone(&self.shared),
-            trails: self.trails.clone(),
+            base: self.trails.as_ref().map(|(_, layer)| layer.clone()),
             step,
             poses,
             readings: Vec::new(),
@@ -305,7 +322,8 @@ impl Renderer {
 /// One frame, ready to be drawn independently of the renderer and the simulation.
 pub struct FrameJob {
     shared: Arc<Shared>,
-    trails: Option<Mask>,
+    /// The static layer with this frame's trails, when trails are drawn.
+    base: Option<Canvas>,
     step: u64,
     poses: Vec<Pose>,
     readings: Vec<[f64; MAX_SENSORS]>,
@@ -329,10 +347,10 @@ impl FrameJob {
     /// Draws the frame.
     pub fn render(&self) -> Canvas {
         let s = &*self.shared;
-        let mut canvas = s.background.clone();
-        if let Some(mask) = &self.trails {
-            canvas.blend_mask(mask.as_raw(), color::TRAIL);
-        }
+        let mut canvas = match &self.base {
+            Some(layer) => layer.clone(),
+            None => s.background.clone(),
+        };
         let marker = (f64::from(s.view.width.min(s.view.height)) / 90.0).clamp(2.5, 8.0);
         for src in s.moving.iter().filter(|src| src.is_active(self.step)) {
             let p = s.view.to_pixel(src.world_position_at(self.step, &s.bounds));
