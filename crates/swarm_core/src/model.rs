@@ -136,6 +136,9 @@ pub(crate) struct KindModel<F> {
     /// Whether the wheels are driven from outside ([`crate::Controller::External`]): act is
     /// skipped and the stored [`crate::WheelSpeeds`] drive the vehicle.
     pub(crate) external: bool,
+    /// How far from the centre the kind's proximity sensors see: the farthest sensor's
+    /// distance plus its range; `None` without proximity sensors.
+    pub(crate) sight: Option<F>,
 }
 
 impl<F: Real> KindModel<F> {
@@ -187,6 +190,15 @@ impl<F: Real> KindModel<F> {
             integrator: k.integrator,
             turn: k.turn,
             external: k.controller == crate::Controller::External,
+            sight: k
+                .sensors
+                .iter()
+                .filter_map(|s| {
+                    let p = s.proximity?;
+                    let (x, y) = (f(s.position.x), f(s.position.y));
+                    Some((x * x + y * y).sqrt() + f(p.range))
+                })
+                .reduce(|a, b| if b > a { b } else { a }),
         }
     }
 }

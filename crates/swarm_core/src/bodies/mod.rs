@@ -332,18 +332,10 @@ pub(crate) struct BodyView<'a, F: Real> {
 
 impl<F: Real> BodyView<'_, F> {
     /// How far around a vehicle's centre its proximity sensors can see another body's
-    /// centre: the farthest sensor's distance plus its range, plus the largest body radius.
-    pub(crate) fn reach(&self, sensors: &[crate::model::SensorModel<F>]) -> F {
-        let mut reach = F::ZERO;
-        for s in sensors {
-            if let Some(ray) = s.proximity {
-                let r = (s.x * s.x + s.y * s.y).sqrt() + ray.range;
-                if r > reach {
-                    reach = r;
-                }
-            }
-        }
-        reach + self.index.max_radius()
+    /// centre: the kind's `sight` (its farthest sensor's distance plus that sensor's range)
+    /// plus the largest body radius.
+    pub(crate) fn reach(&self, sight: F) -> F {
+        sight + self.index.max_radius()
     }
 
     /// Appends to `out` every other vehicle's body that a proximity sensor of the vehicle

@@ -85,10 +85,8 @@ pub(crate) fn sense<F: Real, const S: usize>(
     // lane i's are `near[ends[i]..ends[i + 1]]`.
     let mut near = Vec::new();
     let mut ends = [0usize; LANES + 1];
-    if let Some(view) = &cx.bodies
-        && kind.sensors[..S].iter().any(|s| s.proximity.is_some())
-    {
-        let reach = view.reach(&kind.sensors[..S]);
+    if let (Some(view), Some(sight)) = (&cx.bodies, kind.sight) {
+        let reach = view.reach(sight);
         for i in 0..live {
             view.candidates(ids[i].0, [x[i], y[i]], reach, &mut near);
             ends[i + 1] = near.len();
