@@ -223,6 +223,72 @@ fn overlaps_stay_under_one_percent_of_a_diameter() {
     }
 }
 
+/// One step of still vehicles packed at twice the area fraction of `crowd_1m.ron`, where
+/// deep overlaps push bodies past their neighbours' cells within the rounds: the engine's
+/// contact rounds equal the rule applied over every pair, on a torus and in an open world.
+#[test]
+fn contact_rounds_find_every_overlapping_pair() {
+    let (side, r, rounds) = (2.0, 0.05, 12);
+    for boundary in ["Torus", "Open"] {
+        let text = format!(
+            "(steps: 1, seed: 5, world: (min: (x: 0.0, y: 0.0), max: (x: {side}, y: {side}), boundary: {boundary}),
+              kinds: [(name: \"still\", sensors: [(position: (x: 0.05, y: 0.0), gain: 0.0)],
+                       wiring: [[0.0, 0.0]], bias: [0.0, 0.0])],
+              vehicles: [(kind: \"still\", count: 300, region: (min: (x: 0.0, y: 0.0), max: (x: {side}, y: {side})))],
+              contacts: (iterations: {rounds}))"
+        );
+        let s = scenario_from_text("packed.ron", &text);
+        let mut sim = Simulation::new(s.config.clone(), s.initial_state());
+        let mut p: Vec<DVec2> = sim.poses().iter().map(|q| q.position).collect();
+        sim.tick();
+        let torus = boundary == "Torus";
+        let image = |d: f64| {
+            if torus {
+                d - side * (d / side).round()
+            } else {
+                d
+            }
+        };
+        let mut farthest: f64 = 0.0;
+        let mut across = 0;
+        let start = p.clone();
+        for _ in 0..rounds {
+            let before = p.clone();
+            for (i, pi) in p.iter_mut().enumerate() {
+                let mut push = DVec2::ZERO;
+                for (j, &q) in before.iter().enumerate() {
+                    let d = DVec2::new(image(before[i].x - q.x), image(before[i].y - q.y));
+                    let len = d.length();
+                    if j != i && len < 2.0 * r {
+                        push += d * (0.5 * (2.0 * r - len) / len);
+                        across += usize::from((before[i] - q).length() > len + 1e-9);
+                    }
+                }
+                *pi += push;
+            }
+        }
+        for (a, b) in p.iter().zip(&start) {
+            farthest = farthest.max((*a - *b).length());
+        }
+        let engine = sim.poses();
+        let mut worst: f64 = 0.0;
+        for (q, want) in engine.iter().zip(&p) {
+            let d = DVec2::new(image(q.position.x - want.x), image(q.position.y - want.y));
+            worst = worst.max(d.length());
+        }
+        eprintln!(
+            "{boundary}: farthest move {:.3} D, {across} contacts across the seam, largest difference from every-pair rounds {worst:.2e}",
+            farthest / (2.0 * r)
+        );
+        assert_eq!(across > 0, torus, "{boundary}: contacts across the seam");
+        assert!(
+            farthest > r,
+            "{boundary}: the test needs bodies that move far"
+        );
+        assert!(worst < 1e-9, "{boundary}: {worst}");
+    }
+}
+
 /// Every new scenario gives the same poses on one thread and on the pool, and a simulation
 /// restored from a snapshot halfway continues bit for bit.
 #[test]

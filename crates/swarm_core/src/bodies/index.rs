@@ -85,6 +85,15 @@ impl<F> Bodies<F> {
     }
 }
 
+/// Borrowed columns of bodies to index.
+#[derive(Clone, Copy)]
+struct BodySlices<'a, F> {
+    x: &'a [F],
+    y: &'a [F],
+    radius: &'a [F],
+    id: &'a [u32],
+}
+
 /// The world as the index sees it.
 #[derive(Clone, Copy, Debug)]
 pub(crate) struct IndexWorld<F> {
@@ -142,6 +151,35 @@ impl<F: Real> NeighbourIndex<F> {
 
     /// Rebuilds the index from `bodies` (the list is kept, sorted, in the index).
     pub(crate) fn build(&mut self, bodies: &Bodies<F>, world: IndexWorld<F>) {
+        let b = bodies;
+        self.build_from(
+            BodySlices {
+                x: &b.x,
+                y: &b.y,
+                radius: &b.radius,
+                id: &b.id,
+            },
+            world,
+        );
+    }
+
+    /// Rebuilds the index from the same bodies at new centres `x` and `y`, given in the
+    /// index's sorted order; the `i`-th of them is then at [`NeighbourIndex::slot_of`]`(i)`.
+    pub(crate) fn rebuild_moved(&mut self, x: &[F], y: &[F], world: IndexWorld<F>) {
+        let radius = std::mem::take(&mut self.radius);
+        let id = std::mem::take(&mut self.id);
+        self.build_from(
+            BodySlices {
+                x,
+                y,
+                radius: &radius,
+                id: &id,
+            },
+            world,
+        );
+    }
+
+    fn build_from(&mut self, bodies: BodySlices<'_, F>, world: IndexWorld<F>) {
         let n = bodies.x.len();
         let max_radius = bodies
             .radius
@@ -225,10 +263,12 @@ impl<F: Real> NeighbourIndex<F> {
                 }
             }
         }
-        self.x.clear();
-        self.y.clear();
-        self.radius.clear();
+        for v in [&mut self.x, &mut self.y, &mut self.radius] {
+            v.clear();
+            v.reserve_exact(n);
+        }
         self.id.clear();
+        self.id.reserve_exact(n);
         for (slot, &i) in order.iter().enumerate() {
             let i = i as usize;
             self.x.push(bodies.x[i]);
@@ -269,17 +309,32 @@ impl<F: Real> NeighbourIndex<F> {
         if n > out.len() {
             return None;
         }
-        for (i, slot) in out.iter_mut().take(n).enumerate() {
-            *slot = (a + i as i64).rem_euclid(d) as usize;
+        // One division, then steps that wrap.
+        let mut c = a.rem_euclid(d) as usize;
+        for slot in out.iter_mut().take(n) {
+            *slot = c;
+            c += 1;
+            if c == d as usize {
+                c = 0;
+            }
         }
         Some(n)
     }
 
+    /// The cell holding a centre: wrapped on a torus, as queries wrap, so that a centre
+    /// outside the period (moved there by contact rounds) is still found near itself;
+    /// clamped to the grid otherwise, as queries clamp.
     #[inline]
     fn cell_of(&self, x: F, y: F) -> usize {
-        let cx = self.coordinate(x, 0).clamp(0, self.dims[0] as i64 - 1) as usize;
-        let cy = self.coordinate(y, 1).clamp(0, self.dims[1] as i64 - 1) as usize;
-        cy * self.dims[0] + cx
+        let along = |v: F, k: usize| {
+            let (c, d) = (self.coordinate(v, k), self.dims[k] as i64);
+            if self.torus.is_some() {
+                c.rem_euclid(d) as usize
+            } else {
+                c.clamp(0, d - 1) as usize
+            }
+        };
+        along(y, 1) * self.dims[0] + along(x, 0)
     }
 
     /// The cells along axis `k` that `[lo, hi]` overlaps, in order, wrapped on a torus: calls

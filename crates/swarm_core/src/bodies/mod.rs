@@ -17,8 +17,10 @@
 //! positions before the round: `p_i += Σ_j ½ (R_i + R_j − |p_i − p_j|) (p_i − p_j)/|p_i − p_j|`
 //! over the `j` it overlaps. The terms are summed in the neighbour index's order (cells, then
 //! ids), so the result does not depend on threads, storage or SIMD path. Two centres exactly
-//! on top of each other part along x, the lower id to −x. Candidates for a vehicle are the
-//! bodies indexed near it when the rounds begin.
+//! on top of each other part along x, the lower id to −x. Every pair that overlaps at the
+//! start of a round is found: a vehicle's query reaches as much farther as the farthest any
+//! body has moved since the index was built, and the index is built again from the moved
+//! centres once that passes a quarter of a cell.
 //!
 //! After each round, and once more at the end (or alone, without contacts), each vehicle
 //! touching an obstacle (its disc closer to it than its radius, or its centre inside it)
@@ -440,8 +442,27 @@ pub(crate) fn contacts_wanted<F: Real>(model: Res<BodyModel<F>>) -> bool {
 pub(crate) struct BodyScratch<F: Real> {
     bodies: Bodies<F>,
     index: NeighbourIndex<F>,
+    /// The centres of the contact rounds, in the index's sorted order.
     x: Vec<F>,
     y: Vec<F>,
+    /// The index's sorted place of each body of the contact query, by its place there.
+    slot: Vec<u32>,
+}
+
+impl<F: Real> BodyScratch<F> {
+    /// Builds the index again from the contact rounds' centres, and renumbers `x`, `y` and
+    /// `slot` into its new order.
+    fn rebuild(&mut self, world: IndexWorld<F>) {
+        self.index.rebuild_moved(&self.x, &self.y, world);
+        for s in &mut self.slot {
+            *s = self.index.slot_of(*s as usize) as u32;
+        }
+        let (x, y) = self.index.centres();
+        self.x.clear();
+        self.x.extend_from_slice(x);
+        self.y.clear();
+        self.y.extend_from_slice(y);
+    }
 }
 
 impl<F: Real> Default for BodyScratch<F> {
@@ -451,6 +472,7 @@ impl<F: Real> Default for BodyScratch<F> {
             index: NeighbourIndex::default(),
             x: Vec::new(),
             y: Vec::new(),
+            slot: Vec::new(),
         }
     }
 }
@@ -543,23 +565,36 @@ pub(crate) fn resolve_contacts<F: Real>(
     counts.examined = 0;
     counts.touching = 0;
     if let Some(contacts) = model.contacts {
-        let index = &mut scratch.index;
-        index.build(&scratch.bodies, model.world);
-        let (x0, y0) = index.centres();
+        scratch.index.build(&scratch.bodies, model.world);
+        // Where each body of the query sits in the index, which a rebuild renumbers.
+        scratch.slot.clear();
+        scratch
+            .slot
+            .extend((0..n).map(|g| scratch.index.slot_of(g) as u32));
+        let (x0, y0) = scratch.index.centres();
         scratch.x.clear();
         scratch.x.extend_from_slice(x0);
         scratch.y.clear();
         scratch.y.extend_from_slice(y0);
-        let index = &scratch.index;
-        let (radii, ids) = index.radii_ids();
-        let reach = index.max_radius();
         let half = F::from_f64(0.5);
+        // The farthest any body has moved since the index was built: queries reach that much
+        // farther, so no pair in contact is missed, and past a quarter of a cell the index is
+        // built again from the moved centres, so queries stay a few cells wide.
+        let mut drift = F::ZERO;
         // Per body and round: its new centre, the overlaps it starts of the pairs (i, j > i),
         // the pairs it examined and those in contact, and whether it touched an obstacle.
         let mut moves = vec![([F::ZERO; 2], 0u32, [0u32; 2], false); n];
         let (mut examined, mut touching_pairs) = (0u64, 0u64);
         for round in 0..contacts.iterations {
+            let cell = scratch.index.cell_size();
+            if drift + drift > half * (if cell[0] < cell[1] { cell[0] } else { cell[1] }) {
+                scratch.rebuild(model.world);
+                drift = F::ZERO;
+            }
+            let index = &scratch.index;
             let (x, y) = (&scratch.x, &scratch.y);
+            let (radii, ids) = index.radii_ids();
+            let reach = index.max_radius() + drift;
             fill(parallel, &mut moves, part, |i, out| {
                 let p = [x[i], y[i]];
                 let ri = radii[i];
@@ -589,7 +624,8 @@ pub(crate) fn resolve_contacts<F: Real>(
                             ax += away * rr;
                         }
                     }
-                    // Every other body of the run; i itself is in its own cell's run.
+                    // Every other body of the run (a body that has left its cell may not be in
+                    // any run of its own query).
                     seen += (hi - lo) as u32 - u32::from((lo..hi).contains(&i));
                     (sx, sy, overlaps, near) = (ax, ay, ov, nr);
                 });
@@ -601,24 +637,29 @@ pub(crate) fn resolve_contacts<F: Real>(
             });
             if round == 0 {
                 pairs = moves.iter().map(|m| u64::from(m.1)).sum();
-            }
-            for m in &moves {
-                examined += u64::from(m.2[0]);
-                touching_pairs += u64::from(m.2[1]);
-            }
-            if round == 0 {
                 first_touches = Some(moves.iter().filter(|m| m.3).count() as u64);
             }
+            let (bx, by) = scratch.index.centres();
+            let mut far = F::ZERO;
             for (i, m) in moves.iter().enumerate() {
+                examined += u64::from(m.2[0]);
+                touching_pairs += u64::from(m.2[1]);
                 scratch.x[i] = m.0[0];
                 scratch.y[i] = m.0[1];
+                let (dx, dy) = (m.0[0] - bx[i], m.0[1] - by[i]);
+                let d2 = dx * dx + dy * dy;
+                // A NaN centre (refused input aside, an overflow) never drifts.
+                if d2 > far {
+                    far = d2;
+                }
             }
+            drift = far.sqrt();
         }
         counts.examined = examined;
         counts.touching = touching_pairs;
         // Back into the order of the query.
         for g in 0..n {
-            let s = scratch.index.slot_of(g);
+            let s = scratch.slot[g] as usize;
             scratch.bodies.x[g] = scratch.x[s];
             scratch.bodies.y[g] = scratch.y[s];
         }
