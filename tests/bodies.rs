@@ -7,7 +7,7 @@ use glam::DVec2;
 use swarm_core::{ObstacleShape, Parallelism, Pose, Simulation};
 use swarm_scenario::Scenario;
 
-use crate::util::{TempDir, load_scenario, scenario_from_text, stderr, swarm};
+use crate::util::{TempDir, load_scenario, scenario_from_text, stderr, swarm, swarm_ok};
 
 /// The distance from `p` to segment `ab`.
 fn segment_distance(p: DVec2, a: DVec2, b: DVec2) -> f64 {
@@ -445,14 +445,13 @@ fn frames_draw_the_obstacles() {
           render: (width: 200, height: 200, decorations: false))",
     );
     let out = dir.join("out");
-    let run = swarm([
+    swarm_ok([
         "run".as_ref(),
         path.as_os_str(),
         "--out".as_ref(),
         out.as_os_str(),
         "-q".as_ref(),
     ]);
-    assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
     let frame = image::open(out.join("frames/frame_000001.png"))
         .unwrap()
         .to_rgb8();
@@ -463,8 +462,6 @@ fn frames_draw_the_obstacles() {
     assert_ne!(frame.get_pixel(50, 50).0, grey, "the floor");
 }
 
-/// `run.json` sums the contacts of every step, and a run killed after a checkpoint and
-/// resumed sums the same as one that ran through.
 /// With `render: (rays: true)` each proximity ray is drawn from its sensor to what it senses:
 /// an avoider facing a box a little nearer than its range has rays that stop at the box's
 /// face, and with the box out of reach the same rays run on past where the face was. Without
@@ -484,7 +481,7 @@ fn frames_draw_proximity_rays_to_what_they_sense() {
             ),
         );
         let out = dir.join("out");
-        let run = swarm([
+        swarm_ok([
             "run".as_ref(),
             path.as_os_str(),
             "--out".as_ref(),
@@ -492,7 +489,6 @@ fn frames_draw_proximity_rays_to_what_they_sense() {
             "--force".as_ref(),
             "-q".as_ref(),
         ]);
-        assert_eq!(run.status.code(), Some(0), "{}", stderr(&run));
         image::open(out.join("frames/frame_000000.png"))
             .unwrap()
             .to_rgb8()
@@ -523,6 +519,8 @@ fn frames_draw_proximity_rays_to_what_they_sense() {
     assert_eq!(right_of(&off, 0), 0, "no rays unless asked for");
 }
 
+/// `run.json` sums the contacts of every step, and a run killed after a checkpoint and
+/// resumed sums the same as one that ran through.
 #[test]
 fn run_json_counts_contacts_through_a_resume() {
     let dir = TempDir::new("bodies-contacts");
@@ -545,7 +543,7 @@ fn run_json_counts_contacts_through_a_resume() {
         a
     };
     let whole = dir.join("whole");
-    crate::util::swarm_ok(args(&whole, &[]));
+    swarm_ok(args(&whole, &[]));
     let read = |out: &std::path::Path| -> serde_json::Value {
         serde_json::from_slice(&std::fs::read(out.join("run.json")).unwrap()).unwrap()
     };
@@ -563,7 +561,7 @@ fn run_json_counts_contacts_through_a_resume() {
     let short = dir.join("short");
     let mut short_args = args(&short, &[]);
     short_args[5] = "300".to_string();
-    crate::util::swarm_ok(short_args);
+    swarm_ok(short_args);
     assert_eq!(read(&short)["contacts"]["vehicle_pairs"], pairs);
     assert_eq!(read(&short)["contacts"]["obstacle"], obstacle);
     assert!(pairs > 0, "no vehicle contacts in 300 steps of the arena");
@@ -579,7 +577,7 @@ fn run_json_counts_contacts_through_a_resume() {
         "running",
         "the run ended before it was killed"
     );
-    crate::util::swarm_ok(["resume", cut.to_str().unwrap(), "-q"]);
+    swarm_ok(["resume", cut.to_str().unwrap(), "-q"]);
     assert_eq!(read(&cut)["status"], "complete");
     assert_eq!(read(&cut)["contacts"], totals, "resumed sums differ");
     eprintln!("arena, 12,000 steps: contacts {totals}");

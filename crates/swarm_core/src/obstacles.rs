@@ -140,7 +140,7 @@ impl ObstacleShape {
                             return Err(ObstacleError::ZeroArea);
                         }
                         let meet = if adjacent {
-                            folds_back(a, b, c, d, i, j, n)
+                            folds_back(a, b, c, d, i, j)
                         } else {
                             segments_meet(a, b, c, d)
                         };
@@ -245,10 +245,9 @@ fn segments_meet(a: DVec2, b: DVec2, c: DVec2, d: DVec2) -> bool {
 
 /// Whether two neighbouring edges overlap beyond their shared corner (one folds back along
 /// the other).
-fn folds_back(a: DVec2, b: DVec2, c: DVec2, d: DVec2, i: usize, j: usize, n: usize) -> bool {
+fn folds_back(a: DVec2, b: DVec2, c: DVec2, d: DVec2, i: usize, j: usize) -> bool {
     // Edge i is a→b, edge j is c→d; they share b == c (j = i + 1) or a == d (wrap).
     let (shared, p, q) = if j == i + 1 { (b, a, d) } else { (a, b, c) };
-    let _ = n;
     orient(p, shared, q) == 0.0 && (p - shared).dot(q - shared) > 0.0
 }
 
