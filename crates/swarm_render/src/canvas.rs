@@ -582,13 +582,7 @@ fn blend_pixel(px: &mut [u8], color: Rgb, coverage: u8) {
     match coverage {
         0 => {}
         255 => px.copy_from_slice(&color.0),
-        _ => {
-            let a = u32::from(coverage);
-            for (dst, src) in px.iter_mut().zip(color.0) {
-                let v = u32::from(*dst) * (255 - a) + u32::from(src) * a;
-                *dst = ((v + 127) / 255) as u8;
-            }
-        }
+        _ => blend_bytes(px, &color.0, &[coverage; 3]),
     }
 }
 

@@ -457,6 +457,11 @@ impl<F: Real> BodyScratch<F> {
         for s in &mut self.slot {
             *s = self.index.slot_of(*s as usize) as u32;
         }
+        self.copy_centres();
+    }
+
+    /// Starts the rounds' centres `x` and `y` from the index's.
+    fn copy_centres(&mut self) {
         let (x, y) = self.index.centres();
         self.x.clear();
         self.x.extend_from_slice(x);
@@ -571,11 +576,7 @@ pub(crate) fn resolve_contacts<F: Real>(
         scratch
             .slot
             .extend((0..n).map(|g| scratch.index.slot_of(g) as u32));
-        let (x0, y0) = scratch.index.centres();
-        scratch.x.clear();
-        scratch.x.extend_from_slice(x0);
-        scratch.y.clear();
-        scratch.y.extend_from_slice(y0);
+        scratch.copy_centres();
         let half = F::from_f64(0.5);
         // The farthest any body has moved since the index was built: queries reach that much
         // farther, so no pair in contact is missed, and past a quarter of a cell the index is
