@@ -3,6 +3,8 @@
 
 use bevy_ecs::resource::Resource;
 
+use super::fill;
+use super::rounds::PART;
 use crate::bounds::near_image;
 use crate::lanes::Real;
 
@@ -150,7 +152,9 @@ impl<F: Real> NeighbourIndex<F> {
     }
 
     /// Rebuilds the index from `bodies` (the list is kept, sorted, in the index).
-    pub(crate) fn build(&mut self, bodies: &Bodies<F>, world: IndexWorld<F>) {
+    /// Parts of the work run on the compute task pool when `parallel`; the index is the same
+    /// either way.
+    pub(crate) fn build(&mut self, bodies: &Bodies<F>, world: IndexWorld<F>, parallel: bool) {
         let b = bodies;
         self.build_from(
             BodySlices {
@@ -160,12 +164,13 @@ impl<F: Real> NeighbourIndex<F> {
                 id: &b.id,
             },
             world,
+            parallel,
         );
     }
 
     /// Rebuilds the index from the same bodies at new centres `x` and `y`, given in the
     /// index's sorted order; the `i`-th of them is then at [`NeighbourIndex::slot_of`]`(i)`.
-    pub(crate) fn rebuild_moved(&mut self, x: &[F], y: &[F], world: IndexWorld<F>) {
+    pub(crate) fn rebuild_moved(&mut self, x: &[F], y: &[F], world: IndexWorld<F>, parallel: bool) {
         let radius = std::mem::take(&mut self.radius);
         let id = std::mem::take(&mut self.id);
         self.build_from(
@@ -176,10 +181,11 @@ impl<F: Real> NeighbourIndex<F> {
                 id: &id,
             },
             world,
+            parallel,
         );
     }
 
-    fn build_from(&mut self, bodies: BodySlices<'_, F>, world: IndexWorld<F>) {
+    fn build_from(&mut self, bodies: BodySlices<'_, F>, world: IndexWorld<F>, parallel: bool) {
         let n = bodies.x.len();
         let max_radius = bodies
             .radius
@@ -231,13 +237,16 @@ impl<F: Real> NeighbourIndex<F> {
         let n_cells = dims[0] * dims[1];
         self.start.clear();
         self.start.resize(n_cells + 1, 0);
-        self.keys.clear();
-        self.keys.reserve(n);
-        for i in 0..n {
-            let key = self.cell_of(bodies.x[i], bodies.y[i]);
-            self.keys.push(key as u32);
-            self.start[key + 1] += 1;
+        let mut keys = std::mem::take(&mut self.keys);
+        keys.clear();
+        keys.resize(n, 0);
+        fill(parallel, &mut keys, PART, |i, key| {
+            *key = self.cell_of(bodies.x[i], bodies.y[i]) as u32;
+        });
+        for &key in &keys {
+            self.start[key as usize + 1] += 1;
         }
+        self.keys = keys;
         for c in 0..n_cells {
             self.start[c + 1] += self.start[c];
         }
@@ -263,19 +272,24 @@ impl<F: Real> NeighbourIndex<F> {
                 }
             }
         }
-        for v in [&mut self.x, &mut self.y, &mut self.radius] {
+        // The columns in sorted order, each gathered in parallel parts.
+        let order = &order;
+        for (v, from) in [
+            (&mut self.x, bodies.x),
+            (&mut self.y, bodies.y),
+            (&mut self.radius, bodies.radius),
+        ] {
             v.clear();
-            v.reserve_exact(n);
+            v.resize(n, F::ZERO);
+            fill(parallel, v, PART, |slot, v| *v = from[order[slot] as usize]);
         }
         self.id.clear();
-        self.id.reserve_exact(n);
+        self.id.resize(n, 0);
+        fill(parallel, &mut self.id, PART, |slot, v| {
+            *v = bodies.id[order[slot] as usize];
+        });
         for (slot, &i) in order.iter().enumerate() {
-            let i = i as usize;
-            self.x.push(bodies.x[i]);
-            self.y.push(bodies.y[i]);
-            self.radius.push(bodies.radius[i]);
-            self.id.push(bodies.id[i]);
-            self.slot_of[i] = slot as u32;
+            self.slot_of[i as usize] = slot as u32;
         }
     }
 
@@ -429,11 +443,19 @@ impl<F: Real> NeighbourIndex<F> {
         (dx, dy)
     }
 
-    /// Appends to `out` the sorted place of every body in the cells within `reach` of `p`
-    /// whose id is not `own`: a superset of the bodies within `reach`, in query order.
+    /// Appends to `out`, in query order, the sorted place of every body whose centre is
+    /// within `reach` of `p` and whose id is not `own`, and perhaps a few more just beyond
+    /// (the test leaves room for rounding).
     pub(crate) fn collect_near(&self, p: [F; 2], reach: F, own: u32, out: &mut Vec<u32>) {
-        self.for_each_range(p, reach, &mut |lo, hi| {
-            out.extend((lo as u32..hi as u32).filter(|&j| self.id[j as usize] != own));
+        let within = reach * F::from_f64(1.0 + 1e-4) + F::from_f64(1e-12);
+        let within2 = within * within;
+        self.for_each_range(p, within, &mut |lo, hi| {
+            for (k, &id) in self.id[lo..hi].iter().enumerate() {
+                let (dx, dy) = self.offset(lo + k, p);
+                if dx * dx + dy * dy <= within2 && id != own {
+                    out.push((lo + k) as u32);
+                }
+            }
         });
     }
 
@@ -481,7 +503,7 @@ mod tests {
                 size: [2.0, 2.0],
                 torus,
             };
-            index.build(&b, world);
+            index.build(&b, world, false);
             assert_eq!(index.len(), points.len());
             for (i, &(px, py)) in points.iter().enumerate() {
                 let reach = 0.13;
@@ -534,8 +556,8 @@ mod tests {
             reversed.id.push(a.id[i]);
         }
         let (mut one, mut two) = (NeighbourIndex::default(), NeighbourIndex::default());
-        one.build(&a, world);
-        two.build(&reversed, world);
+        one.build(&a, world, false);
+        two.build(&reversed, world, false);
         assert_eq!(one.id, two.id);
         assert_eq!(one.x, two.x);
     }

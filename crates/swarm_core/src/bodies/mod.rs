@@ -18,9 +18,10 @@
 //! over the `j` it overlaps. The terms are summed in the neighbour index's order (cells, then
 //! ids), so the result does not depend on threads, storage or SIMD path. Two centres exactly
 //! on top of each other part along x, the lower id to −x. Every pair that overlaps at the
-//! start of a round is found: a vehicle's query reaches as much farther as the farthest any
-//! body has moved since the index was built, and the index is built again from the moved
-//! centres once that passes a quarter of a cell.
+//! start of a round is found: a vehicle's candidates (a list kept from the index build, or a
+//! query in each round; see `rounds.rs`) hold every body it can have come to overlap since the
+//! index was built, and the index is built again from the moved centres once any body has
+//! moved a quarter of a cell.
 //!
 //! After each round, and once more at the end (or alone, without contacts), each vehicle
 //! touching an obstacle (its disc closer to it than its radius, or its centre inside it)
@@ -35,6 +36,7 @@
 //! first hold moves.
 
 mod index;
+mod rounds;
 
 use bevy_ecs::prelude::*;
 
@@ -66,7 +68,8 @@ pub struct ContactCounts {
     /// Vehicles touching an obstacle or a wall before being pushed back.
     pub obstacle: u64,
     /// Pairs (i, j ≠ i) that the contact rounds examined, summed over bodies and rounds:
-    /// every other body in the index cells a body's query covers, near or not.
+    /// every other body in the index cells a body's query (or the build of its candidate
+    /// list) covers, and every entry of its list a round reads, near or not.
     pub examined: u64,
     /// Of those, the pairs within contact distance, which move their bodies; each contact
     /// counts once for each of its two bodies.
@@ -167,8 +170,9 @@ impl ObstacleGrid {
         if self.items.is_empty() {
             return &[];
         }
-        let cx = ((p[0] - self.origin[0]) * self.inverse).floor();
-        let cy = ((p[1] - self.origin[1]) * self.inverse).floor();
+        // Outside the grid (or NaN) lists nothing; inside, truncation is the floor.
+        let cx = (p[0] - self.origin[0]) * self.inverse;
+        let cy = (p[1] - self.origin[1]) * self.inverse;
         if !(cx >= 0.0 && cy >= 0.0 && cx < self.dims[0] as f64 && cy < self.dims[1] as f64) {
             return &[];
         }
@@ -184,6 +188,9 @@ pub struct BodyModel<F: Real> {
     pub(crate) contacts: Option<ContactSettings>,
     pub(crate) occlusion: bool,
     pub(crate) prims: Vec<Prim<F>>,
+    /// Each obstacle's bounding box, widened for rounding, in f64: a disc clear of it by its
+    /// radius cannot touch the obstacle.
+    boxes: Vec<([f64; 2], [f64; 2])>,
     grid: ObstacleGrid,
     /// The world's corners when its edges are walls.
     pub(crate) walls: Option<([F; 2], [F; 2])>,
@@ -221,6 +228,16 @@ impl<F: Real> BodyModel<F> {
             contacts: settings.contacts,
             occlusion: settings.occlusion,
             grid: ObstacleGrid::new(&prims, margin),
+            boxes: prims
+                .iter()
+                .map(|p| {
+                    let (lo, hi) = p.bounds();
+                    let (lo, hi) = (lo.map(|v| v.to_f64()), hi.map(|v| v.to_f64()));
+                    let big = lo.iter().chain(&hi).fold(1.0f64, |m, v| m.max(v.abs()));
+                    let slack = 1e-5 * big;
+                    (lo.map(|v| v - slack), hi.map(|v| v + slack))
+                })
+                .collect(),
             prims,
             walls: (bounds.boundary == Boundary::Walls).then(|| {
                 (
@@ -252,13 +269,11 @@ impl<F: Real> BodyModel<F> {
         self.proximity || (self.occlusion && !self.prims.is_empty())
     }
 
-    /// The obstacles within the model's margin of `p`.
+    /// The ids of the obstacles within the model's margin of `p` (every obstacle a disc or a
+    /// proximity ray of a vehicle centred at `p` can reach), in id order.
     #[inline]
-    pub(crate) fn near(&self, p: [F; 2]) -> impl Iterator<Item = &Prim<F>> {
-        self.grid
-            .near([p[0].to_f64(), p[1].to_f64()])
-            .iter()
-            .map(|&i| &self.prims[i as usize])
+    pub(crate) fn near_ids(&self, p: [F; 2]) -> &[u32] {
+        self.grid.near([p[0].to_f64(), p[1].to_f64()])
     }
 
     /// Whether an obstacle cuts the segment from `o` to `o + d`.
@@ -272,9 +287,21 @@ impl<F: Real> BodyModel<F> {
     #[inline]
     fn hold(&self, mut p: [F; 2], radius: F) -> ([F; 2], bool) {
         let mut touched = false;
+        // Room for the rounding of a disc's distance far from the origin.
+        let reach = |p: [F; 2]| {
+            let r = radius.to_f64();
+            r + 1e-3 * r + 1e-5 * (1.0 + p[0].to_f64().abs().max(p[1].to_f64().abs()))
+        };
         for _ in 0..2 {
-            for prim in self.near(p) {
-                if let Some(q) = prim.push_out(p, radius) {
+            for &k in self.near_ids(p) {
+                // A disc that clears the obstacle's box is not moved by it: skip the exact
+                // test, which would leave it where it is.
+                let (lo, hi) = self.boxes[k as usize];
+                let (px, py, r) = (p[0].to_f64(), p[1].to_f64(), reach(p));
+                if px + r < lo[0] || px - r > hi[0] || py + r < lo[1] || py - r > hi[1] {
+                    continue;
+                }
+                if let Some(q) = self.prims[k as usize].push_out(p, radius) {
                     p = q;
                     touched = true;
                 }
@@ -347,17 +374,32 @@ impl<F: Real> BodyView<'_, F> {
         self.index.collect_near(c, reach, own, out);
     }
 
-    /// A proximity sensor's reading: the sensor at `o` looks along the unit direction `u`
-    /// for `range`, and sees the walls, the obstacles and the bodies in sorted places
-    /// `candidates` (those of [`BodyView::candidates`], which hold every body its ray can
-    /// reach; the rest cannot lower the reading's minimum, so the order and any extra
-    /// candidates change no bit).
+    /// The obstacles a proximity sensor of a vehicle centred at `c` may see: the ids for
+    /// [`BodyView::proximity`].
     #[inline]
-    pub(crate) fn proximity(&self, candidates: &[u32], o: [F; 2], u: [F; 2], range: F) -> F {
+    pub(crate) fn obstacles(&self, c: [F; 2]) -> &[u32] {
+        self.model.near_ids(c)
+    }
+
+    /// A proximity sensor's reading: the sensor at `o` looks along the unit direction `u`
+    /// for `range`, and sees the walls, the obstacles `obstacles` (those of
+    /// [`BodyView::obstacles`]) and the bodies in sorted places `candidates` (those of
+    /// [`BodyView::candidates`]). Both hold every obstacle and body its ray can reach; the
+    /// rest cannot lower the reading's minimum, so the order and any extra candidates change
+    /// no bit.
+    #[inline]
+    pub(crate) fn proximity(
+        &self,
+        candidates: &[u32],
+        obstacles: &[u32],
+        o: [F; 2],
+        u: [F; 2],
+        range: F,
+    ) -> F {
         let d = [u[0] * range, u[1] * range];
         let mut t = self.model.wall_ray(o, d);
-        for prim in self.model.near(o) {
-            if let Some(h) = prim.ray(o, d)
+        for &k in obstacles {
+            if let Some(h) = self.model.prims[k as usize].ray(o, d)
                 && h < t
             {
                 t = h;
@@ -445,29 +487,13 @@ pub(crate) struct BodyScratch<F: Real> {
     /// The centres of the contact rounds, in the index's sorted order.
     x: Vec<F>,
     y: Vec<F>,
+    /// The centres a round moves the bodies to, swapped with `x` and `y` after it.
+    xn: Vec<F>,
+    yn: Vec<F>,
     /// The index's sorted place of each body of the contact query, by its place there.
     slot: Vec<u32>,
-}
-
-impl<F: Real> BodyScratch<F> {
-    /// Builds the index again from the contact rounds' centres, and renumbers `x`, `y` and
-    /// `slot` into its new order.
-    fn rebuild(&mut self, world: IndexWorld<F>) {
-        self.index.rebuild_moved(&self.x, &self.y, world);
-        for s in &mut self.slot {
-            *s = self.index.slot_of(*s as usize) as u32;
-        }
-        self.copy_centres();
-    }
-
-    /// Starts the rounds' centres `x` and `y` from the index's.
-    fn copy_centres(&mut self) {
-        let (x, y) = self.index.centres();
-        self.x.clear();
-        self.x.extend_from_slice(x);
-        self.y.clear();
-        self.y.extend_from_slice(y);
-    }
+    /// The contact rounds' candidate lists, by part.
+    lists: Vec<rounds::PartList>,
 }
 
 impl<F: Real> Default for BodyScratch<F> {
@@ -477,7 +503,10 @@ impl<F: Real> Default for BodyScratch<F> {
             index: NeighbourIndex::default(),
             x: Vec::new(),
             y: Vec::new(),
+            xn: Vec::new(),
+            yn: Vec::new(),
             slot: Vec::new(),
+            lists: Vec::new(),
         }
     }
 }
@@ -514,11 +543,13 @@ fn gather<F: Real>(model: &BodyModel<F>, query: &VehicleBodies<'_, '_, F>, out: 
 pub(crate) fn index_bodies<F: Real>(
     model: Res<BodyModel<F>>,
     mut index: ResMut<NeighbourIndex<F>>,
+    par: Res<Parallelism>,
     mut scratch: ResMut<BodyScratch<F>>,
     query: VehicleBodies<F>,
 ) {
     gather(&model, &query, &mut scratch.bodies);
-    index.build(&scratch.bodies, model.world);
+    let parallel = par.enabled_for(scratch.bodies.x.len() / 4, true);
+    index.build(&scratch.bodies, model.world, parallel);
 }
 
 /// Runs `f(i, &mut out[i])` for every element, on the compute task pool when `parallel`, in
@@ -563,101 +594,22 @@ pub(crate) fn resolve_contacts<F: Real>(
     }
     let n = scratch.bodies.x.len();
     let parallel = par.enabled_for(n / 4, true);
-    let part = 4096;
     let mut pairs = 0u64;
-    let holds = !model.prims.is_empty() || model.walls.is_some();
     let mut first_touches = None;
     counts.examined = 0;
     counts.touching = 0;
     if let Some(contacts) = model.contacts {
-        scratch.index.build(&scratch.bodies, model.world);
-        // Where each body of the query sits in the index, which a rebuild renumbers.
-        scratch.slot.clear();
-        scratch
-            .slot
-            .extend((0..n).map(|g| scratch.index.slot_of(g) as u32));
-        scratch.copy_centres();
-        let half = F::from_f64(0.5);
-        // The farthest any body has moved since the index was built: queries reach that much
-        // farther, so no pair in contact is missed, and past a quarter of a cell the index is
-        // built again from the moved centres, so queries stay a few cells wide.
-        let mut drift = F::ZERO;
-        // Per body and round: its new centre, the overlaps it starts of the pairs (i, j > i),
-        // the pairs it examined and those in contact, and whether it touched an obstacle.
-        let mut moves = vec![([F::ZERO; 2], 0u32, [0u32; 2], false); n];
-        let (mut examined, mut touching_pairs) = (0u64, 0u64);
-        for round in 0..contacts.iterations {
-            let cell = scratch.index.cell_size();
-            if drift + drift > half * (if cell[0] < cell[1] { cell[0] } else { cell[1] }) {
-                scratch.rebuild(model.world);
-                drift = F::ZERO;
-            }
-            let index = &scratch.index;
-            let (x, y) = (&scratch.x, &scratch.y);
-            let (radii, ids) = index.radii_ids();
-            let reach = index.max_radius() + drift;
-            fill(parallel, &mut moves, part, |i, out| {
-                let p = [x[i], y[i]];
-                let ri = radii[i];
-                let (mut sx, mut sy, mut overlaps) = (F::ZERO, F::ZERO, 0u32);
-                let (mut seen, mut near) = (0u32, 0u32);
-                index.for_each_range(p, ri + reach, &mut |lo, hi| {
-                    // The sums in registers for the run; the closure's captures are not.
-                    let (mut ax, mut ay, mut ov, mut nr) = (sx, sy, overlaps, near);
-                    for j in lo..hi {
-                        let (dx, dy) = index.offset_in(x, y, j, p);
-                        let rr = ri + radii[j];
-                        let d2 = dx * dx + dy * dy;
-                        if d2 >= rr * rr || j == i {
-                            continue;
-                        }
-                        nr += 1;
-                        ov += u32::from(j > i);
-                        // (dx, dy) runs from i to j; i moves the other way.
-                        if d2 > F::ZERO {
-                            let d = d2.sqrt();
-                            let s = half * (rr - d) / d;
-                            ax += -dx * s;
-                            ay += -dy * s;
-                        } else {
-                            // Coincident centres part along x, by id.
-                            let away = if ids[i] < ids[j] { -half } else { half };
-                            ax += away * rr;
-                        }
-                    }
-                    // Every other body of the run (a body that has left its cell may not be in
-                    // any run of its own query).
-                    seen += (hi - lo) as u32 - u32::from((lo..hi).contains(&i));
-                    (sx, sy, overlaps, near) = (ax, ay, ov, nr);
-                });
-                // Obstacles and walls hold in every round, so that bodies pressed against
-                // them push back on the others.
-                let p = [p[0] + sx, p[1] + sy];
-                let (p, touched) = if holds { model.hold(p, ri) } else { (p, false) };
-                *out = (p, overlaps, [seen, near], touched);
-            });
-            if round == 0 {
-                pairs = moves.iter().map(|m| u64::from(m.1)).sum();
-                first_touches = Some(moves.iter().filter(|m| m.3).count() as u64);
-            }
-            let (bx, by) = scratch.index.centres();
-            let mut far = F::ZERO;
-            for (i, m) in moves.iter().enumerate() {
-                examined += u64::from(m.2[0]);
-                touching_pairs += u64::from(m.2[1]);
-                scratch.x[i] = m.0[0];
-                scratch.y[i] = m.0[1];
-                let (dx, dy) = (m.0[0] - bx[i], m.0[1] - by[i]);
-                let d2 = dx * dx + dy * dy;
-                // A NaN centre (refused input aside, an overflow) never drifts.
-                if d2 > far {
-                    far = d2;
-                }
-            }
-            drift = far.sqrt();
-        }
-        counts.examined = examined;
-        counts.touching = touching_pairs;
+        let totals = rounds::contact_rounds(
+            &model,
+            contacts.iterations,
+            contacts.iterations > 1,
+            scratch,
+            parallel,
+        );
+        pairs = totals.pairs;
+        first_touches = (contacts.iterations > 0).then_some(totals.first_touches);
+        counts.examined = totals.examined;
+        counts.touching = totals.touching;
         // Back into the order of the query.
         for g in 0..n {
             let s = scratch.slot[g] as usize;
@@ -670,7 +622,7 @@ pub(crate) fn resolve_contacts<F: Real>(
     let mut held = vec![([F::ZERO; 2], false); n];
     let torus = model.world.torus;
     let (lo, size) = (model.world.min, model.world.size);
-    fill(parallel, &mut held, part, |g, out| {
+    fill(parallel, &mut held, rounds::PART, |g, out| {
         let (mut p, touched) = model.hold([bodies.x[g], bodies.y[g]], bodies.radius[g]);
         if torus {
             for k in 0..2 {

@@ -85,11 +85,14 @@ pub(crate) fn sense<F: Real, const S: usize>(
     // lane i's are `near[ends[i]..ends[i + 1]]`.
     let mut near = Vec::new();
     let mut ends = [0usize; LANES + 1];
+    // And the obstacles they may see.
+    let mut obstacles: [&[u32]; LANES] = [&[]; LANES];
     if let (Some(view), Some(sight)) = (&cx.bodies, kind.sight) {
         let reach = view.reach(sight);
         for i in 0..live {
             view.candidates(ids[i].0, [x[i], y[i]], reach, &mut near);
             ends[i + 1] = near.len();
+            obstacles[i] = view.obstacles([x[i], y[i]]);
         }
     }
     for (k, acc) in readings.iter_mut().enumerate() {
@@ -105,7 +108,8 @@ pub(crate) fn sense<F: Real, const S: usize>(
                     let ux = cos[i] * ray.cos - sin[i] * ray.sin;
                     let uy = sin[i] * ray.cos + cos[i] * ray.sin;
                     let seen = &near[ends[i]..ends[i + 1]];
-                    acc[i] = view.proximity(seen, [wx[i], wy[i]], [ux, uy], ray.range);
+                    let o = [wx[i], wy[i]];
+                    acc[i] = view.proximity(seen, obstacles[i], o, [ux, uy], ray.range);
                 }
             }
             for v in acc.iter_mut() {
