@@ -250,7 +250,7 @@ impl Simulation {
                 return Err(SimBuildError::BadIds { agent: a.id.0 });
             }
         }
-        let mut sim = Simulation::build(config, state.step, state.next_id, agents.len(), |i| {
+        let mut sim = Simulation::build(config, state.step, state.next_id, agents.len(), &|i| {
             agents[i]
         })?;
         crate::with_precision!(sim.precision, F => {
@@ -281,16 +281,19 @@ impl Simulation {
                 pose,
             }
         };
-        Simulation::build(config, 0, n_agents as u32, n_agents, agent)
+        Simulation::build(config, 0, n_agents as u32, n_agents, &agent)
             .unwrap_or_else(|e| panic!("{e}"))
     }
 
+    /// Not generic over `agent`: a generic builder would be compiled again, with every
+    /// system and kernel it schedules, in each crate that calls [`Simulation::from_fn`]
+    /// (optimized builds share no generic code between crates).
     fn build(
         config: SimConfig,
         step: u64,
         next_id: u32,
         n_agents: usize,
-        agent: impl Fn(usize) -> AgentState,
+        agent: &dyn Fn(usize) -> AgentState,
     ) -> Result<Self, SimBuildError> {
         let kinds = &config.kinds.0;
         for (k, kind) in kinds.iter().enumerate() {
@@ -358,7 +361,7 @@ impl Simulation {
             world.insert_resource(Model::<F>::new(&config.kinds, &config.bounds, &config.noise));
             world.insert_resource(ActiveField::<F>::default());
             world.insert_resource(DelayLines::<F>::from_states(&[], step));
-            spawn_agents::<F>(&mut world, &config.kinds, n_agents, &agent, &per_kind, followers);
+            spawn_agents::<F>(&mut world, &config.kinds, n_agents, agent, &per_kind, followers);
         });
         world.insert_resource(config.kinds);
         let (tick, extract, sense) = crate::with_precision!(precision, F => (
@@ -1066,7 +1069,7 @@ fn spawn_agents<F: Real>(
     world: &mut World,
     kinds: &VehicleKinds,
     n_agents: usize,
-    agent: &impl Fn(usize) -> AgentState,
+    agent: &dyn Fn(usize) -> AgentState,
     per_kind: &[usize],
     followers: usize,
 ) {
