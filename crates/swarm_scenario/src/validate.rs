@@ -132,6 +132,7 @@ impl Scenario {
     /// so placement does not depend on the order or threads it is computed with.
     pub fn initial_state(&self) -> SimState {
         let mut agents = Vec::with_capacity(self.n_agents as usize);
+        let boxes = self.obstacle_boxes();
         let state = |id: usize, body, pose| AgentState {
             id: swarm_core::AgentId(id as u32),
             body,
@@ -150,7 +151,7 @@ impl Scenario {
                     for _ in 0..count {
                         let id = agents.len() as u64;
                         // check_placement has drawn the same poses, so every one is found.
-                        let (pose, _) = self.group_pose(id, min, max, heading, radius);
+                        let (pose, _) = self.group_pose(&boxes, id, min, max, heading, radius);
                         agents.push(state(agents.len(), entry.body, pose));
                     }
                 }
@@ -174,11 +175,19 @@ impl Scenario {
         }
     }
 
-    /// The obstacle a disc of `radius` at `p` would touch, if any.
-    fn obstacle_at(&self, p: DVec2, radius: f64) -> Option<usize> {
-        self.config.bodies.obstacles.iter().position(|o| {
-            let (lo, hi) = o.bounding_box();
-            let r = DVec2::splat(radius);
+    /// Each obstacle's bounding box, computed once for a pass over the vehicles (a rotated
+    /// rectangle's or a polygon's is its outline's).
+    fn obstacle_boxes(&self) -> Vec<(DVec2, DVec2)> {
+        let obstacles = &self.config.bodies.obstacles;
+        obstacles.iter().map(|o| o.bounding_box()).collect()
+    }
+
+    /// The obstacle a disc of `radius` at `p` would touch, if any; `boxes` are
+    /// [`Scenario::obstacle_boxes`].
+    fn obstacle_at(&self, boxes: &[(DVec2, DVec2)], p: DVec2, radius: f64) -> Option<usize> {
+        let obstacles = &self.config.bodies.obstacles;
+        let r = DVec2::splat(radius);
+        obstacles.iter().zip(boxes).position(|(o, &(lo, hi))| {
             p.cmpge(lo - r).all() && p.cmple(hi + r).all() && o.distance(p) < radius.max(1e-12)
         })
     }
@@ -188,6 +197,7 @@ impl Scenario {
     /// [`MAX_PLACEMENT_DRAWS`] times. Returns the pose and whether it is clear.
     fn group_pose(
         &self,
+        boxes: &[(DVec2, DVec2)],
         id: u64,
         min: DVec2,
         max: DVec2,
@@ -203,12 +213,12 @@ impl Scenario {
         };
         let mut position = draw(&mut rng);
         let theta = rng.random::<f64>() * std::f64::consts::TAU;
-        let mut clear =
-            self.config.bodies.obstacles.is_empty() || self.obstacle_at(position, radius).is_none();
+        let mut clear = self.config.bodies.obstacles.is_empty()
+            || self.obstacle_at(boxes, position, radius).is_none();
         let mut draws = 1;
         while !clear && draws < MAX_PLACEMENT_DRAWS {
             position = draw(&mut rng);
-            clear = self.obstacle_at(position, radius).is_none();
+            clear = self.obstacle_at(boxes, position, radius).is_none();
             draws += 1;
         }
         let pose = Pose {
@@ -224,12 +234,13 @@ impl Scenario {
         if self.config.bodies.obstacles.is_empty() {
             return Ok(());
         }
+        let boxes = self.obstacle_boxes();
         let mut id = 0u64;
         for (i, entry) in self.entries.iter().enumerate() {
             let radius = self.body_radius(entry.body);
             match entry.placement {
                 Placement::Single(pose) => {
-                    if let Some(k) = self.obstacle_at(pose.position, radius) {
+                    if let Some(k) = self.obstacle_at(&boxes, pose.position, radius) {
                         return Err(ck.err(
                             format!("vehicles[{i}].pose"),
                             format!("the vehicle's body would start inside obstacle {k} (obstacles[{k}])"),
@@ -244,7 +255,7 @@ impl Scenario {
                     heading,
                 } => {
                     for n in 0..count {
-                        if !self.group_pose(id, min, max, heading, radius).1 {
+                        if !self.group_pose(&boxes, id, min, max, heading, radius).1 {
                             return Err(ck.err(
                                 format!("vehicles[{i}]"),
                                 format!(
