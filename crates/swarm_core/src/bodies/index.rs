@@ -399,8 +399,8 @@ impl<F: Real> NeighbourIndex<F> {
     /// Calls `f(lo, hi)` for runs of sorted places `lo..hi` that together hold every body in
     /// the cells within `reach` of `p`, in the index's order: neighbouring cells of a row are
     /// contiguous in the sorted arrays, so a query of 3 × 3 cells is 3 runs.
-    #[inline]
-    pub(crate) fn for_each_range(&self, p: [F; 2], reach: F, f: &mut impl FnMut(usize, usize)) {
+    #[inline(always)]
+    pub(crate) fn for_each_range(&self, p: [F; 2], reach: F, mut f: impl FnMut(usize, usize)) {
         let (mut xs, mut ys) = ([0usize; 8], [0usize; 8]);
         let start = &self.start;
         if let (Some(nx), Some(ny)) = (
@@ -464,6 +464,12 @@ impl<F: Real> NeighbourIndex<F> {
     #[inline]
     pub(crate) fn offset(&self, j: usize, p: [F; 2]) -> (F, F) {
         self.offset_in(&self.x, &self.y, j, p)
+    }
+
+    /// The world's size and half size on a torus, for minimum images.
+    #[inline]
+    pub(crate) fn torus(&self) -> Option<([F; 2], [F; 2])> {
+        self.torus
     }
 
     /// The sorted centres, x and y.

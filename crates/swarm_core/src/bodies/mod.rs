@@ -47,7 +47,7 @@ pub(crate) use index::{Bodies, IndexWorld};
 use crate::bounds::{Boundary, WorldBounds, wrap_coordinate};
 use crate::components::{AgentId, HeadingTrig, KindIndex, Position};
 use crate::config::{BodySettings, ContactSettings, VehicleKinds};
-use crate::lanes::Real;
+use crate::lanes::{Real, SimdChoice};
 use crate::obstacles::{ObstacleShape, Prim};
 use crate::parallel::Parallelism;
 
@@ -577,6 +577,7 @@ fn fill<T: Send>(parallel: bool, out: &mut [T], part: usize, f: impl Fn(usize, &
 pub(crate) fn resolve_contacts<F: Real>(
     model: Res<BodyModel<F>>,
     par: Res<Parallelism>,
+    simd: Res<SimdChoice>,
     mut scratch: ResMut<BodyScratch<F>>,
     mut counts: ResMut<ContactCounts>,
     mut query: MovableBodies<F>,
@@ -605,6 +606,7 @@ pub(crate) fn resolve_contacts<F: Real>(
             contacts.iterations > 1,
             scratch,
             parallel,
+            simd.0,
         );
         pairs = totals.pairs;
         first_touches = (contacts.iterations > 0).then_some(totals.first_touches);

@@ -12,12 +12,15 @@
 //!   [`MAX_LISTED`] a body, each body queries the index in every round, reaching as much
 //!   farther as the farthest any body has moved since the build.
 //!
-//! Both keep the candidates in the index's order and add only the pairs in contact, so the
-//! same terms are summed in the same order whichever is used: the choice changes no bit.
+//! Both keep the candidates in the index's order and sum the terms of the pairs in contact in
+//! that order (a query's pass computes every candidate's term side by side and adds the
+//! others as zeros, which change no bit), so the same terms are summed in the same order
+//! whichever is used, at any SIMD width: the choice changes no bit.
 
 use super::index::{IndexWorld, NeighbourIndex};
 use super::{BodyModel, BodyScratch, fill};
-use crate::lanes::Real;
+use crate::bounds::near_image;
+use crate::lanes::{Real, SimdPath, dispatch};
 
 /// Bodies per part of a round's parallel pass, and of the candidate lists.
 pub(super) const PART: usize = 4096;
@@ -70,57 +73,165 @@ struct Push<F> {
 }
 
 impl<F: Real> Push<F> {
-    /// Adds the term of the candidate at offset `(dx, dy)` whose radii sum to `rr`, if they
-    /// overlap, unless it is the body itself (`own`). `later` says whether it comes after the
-    /// body in the index, `lower` whether the body's id is the lower (for centres exactly on
-    /// top of each other). Branches on contact: for queries, most of whose candidates are not
-    /// in contact.
+    /// Adds the terms of the bodies in sorted places `run`, centred at `x` and `y`, on the
+    /// body in sorted place `i` at `p`, in order, skipping the body itself.
+    ///
+    /// Without a branch on contact, so that the compiler vectorises it at the width of the
+    /// calling [`crate::SimdPath`]: the terms of a block of candidates are computed side by
+    /// side, each exactly as [`Push::add_listed`] computes it (zero where there is no
+    /// contact), and then added one by one in order. A zero added to a sum that began at +0
+    /// changes no bit of it, so the sums are those of adding only the contacts, whatever the
+    /// width.
     #[inline(always)]
-    fn add(&mut self, dx: F, dy: F, rr: F, own: bool, later: bool, lower: impl FnOnce() -> bool) {
-        let d2 = dx * dx + dy * dy;
-        if d2 >= rr * rr || own {
-            return;
-        }
-        let half = F::from_f64(0.5);
-        self.near += 1;
-        self.overlaps += u32::from(later);
-        // (dx, dy) runs from the body to the other; the body moves the other way.
-        if d2 > F::ZERO {
-            let d = d2.sqrt();
-            let s = half * (rr - d) / d;
-            self.sx += -dx * s;
-            self.sy += -dy * s;
-        } else {
-            // Coincident centres part along x, by id.
-            let away = if lower() { -half } else { half };
-            self.sx += away * rr;
+    #[expect(clippy::too_many_arguments, reason = "the columns of the index")]
+    fn add_run(
+        &mut self,
+        index: &NeighbourIndex<F>,
+        x: &[F],
+        y: &[F],
+        radii: &[F],
+        ids: &[u32],
+        i: usize,
+        p: [F; 2],
+        run: std::ops::Range<usize>,
+    ) {
+        let (ri, own) = (radii[i], ids[i]);
+        let torus = index.torus();
+        let mut j = run.start;
+        while j < run.end {
+            let m = (run.end - j).min(BLOCK);
+            let block = if m == BLOCK {
+                let cut = |v: &[F]| -> [F; BLOCK] { v[j..j + BLOCK].try_into().unwrap() };
+                let is: [u32; BLOCK] = ids[j..j + BLOCK].try_into().unwrap();
+                block_terms(&cut(x), &cut(y), &cut(radii), &is, j, i, own, ri, p, torus)
+            } else {
+                // A short block, padded with bodies infinitely far away, whose terms are zero.
+                let far = F::from_f64(f64::INFINITY);
+                let (mut xs, mut ys, mut rs, mut is) =
+                    ([far; BLOCK], [far; BLOCK], [F::ZERO; BLOCK], [0u32; BLOCK]);
+                xs[..m].copy_from_slice(&x[j..j + m]);
+                ys[..m].copy_from_slice(&y[j..j + m]);
+                rs[..m].copy_from_slice(&radii[j..j + m]);
+                is[..m].copy_from_slice(&ids[j..j + m]);
+                block_terms(&xs, &ys, &rs, &is, j, i, own, ri, p, torus)
+            };
+            for l in 0..m {
+                self.sx += block.tx[l];
+                self.sy += block.ty[l];
+            }
+            self.near += block.near;
+            self.overlaps += block.later;
+            j += m;
         }
     }
 
-    /// [`Push::add`] for a candidate other than the body, without a branch on contact, for lists, whose candidates are near enough
-    /// that a predictor guesses contact poorly: the term is computed for every candidate and
-    /// added as zero where there is none. A zero added to a sum that began at +0 changes no
-    /// bit of it, so both give the same sums.
+    /// Adds the term of one listed candidate at offset `(dx, dy)` whose radii sum to `rr`
+    /// (not the body itself), as [`Push::add_run`] adds it. `later` says whether it comes
+    /// after the body in the index, `lower` whether the body's id is the lower (asked only for
+    /// centres exactly on top of each other, so the candidate's id is rarely read).
     #[inline(always)]
     fn add_listed(&mut self, dx: F, dy: F, rr: F, later: bool, lower: impl FnOnce() -> bool) {
-        let d2 = dx * dx + dy * dy;
-        let half = F::from_f64(0.5);
-        // Written so that a NaN distance (an overflowed centre) counts as near, as in `add`.
-        #[allow(clippy::neg_cmp_op_on_partial_ord)]
-        let near = !(d2 >= rr * rr);
-        let apart = near & (d2 > F::ZERO);
+        let (tx, ty, near, apart) = term(dx, dy, rr);
         self.near += u32::from(near);
         self.overlaps += u32::from(near & later);
-        let d = d2.sqrt();
-        let s = half * (rr - d) / d;
-        let (tx, ty) = (-dx * s, -dy * s);
         self.sx += if apart { tx } else { F::ZERO };
         self.sy += if apart { ty } else { F::ZERO };
         if near & !apart {
+            // Coincident centres part along x, by id.
+            let half = F::from_f64(0.5);
             let away = if lower() { -half } else { half };
             self.sx += away * rr;
         }
     }
+}
+
+/// The push on a body from another at offset `(dx, dy)` whose radii sum to `rr`, computed
+/// whether or not they touch; whether they touch (overlap), and whether their centres are
+/// apart. The push holds only when both: it moves the body by half the overlap, away along
+/// the line of centres. A NaN distance (an overflowed centre) counts as touching.
+#[inline(always)]
+fn term<F: Real>(dx: F, dy: F, rr: F) -> (F, F, bool, bool) {
+    let d2 = dx * dx + dy * dy;
+    #[allow(clippy::neg_cmp_op_on_partial_ord)]
+    let near = !(d2 >= rr * rr);
+    let apart = near & (d2 > F::ZERO);
+    let d = d2.sqrt();
+    let s = F::from_f64(0.5) * (rr - d) / d;
+    (-dx * s, -dy * s, near, apart)
+}
+
+/// Candidates whose terms [`Push::add_run`] computes side by side.
+const BLOCK: usize = 16;
+
+/// The terms of a block of candidates on one body, and how many touch it.
+struct BlockTerms<F> {
+    tx: [F; BLOCK],
+    ty: [F; BLOCK],
+    /// Candidates touching the body.
+    near: u32,
+    /// Those of them after it in the index.
+    later: u32,
+}
+
+/// The terms on the body in sorted place `i` (id `own`, radius `ri`, centre `p`) of the
+/// candidates centred at `xs`, `ys` with radii `rs` and ids `is`, the first in sorted place
+/// `first`: zero where one does not touch the body or is the body. Every lane is computed
+/// alike, with selects for branches, so the loop vectorises.
+#[inline(always)]
+#[expect(clippy::too_many_arguments, reason = "a block's columns and the body")]
+fn block_terms<F: Real>(
+    xs: &[F; BLOCK],
+    ys: &[F; BLOCK],
+    rs: &[F; BLOCK],
+    is: &[u32; BLOCK],
+    first: usize,
+    i: usize,
+    own: u32,
+    ri: F,
+    p: [F; 2],
+    torus: Option<([F; 2], [F; 2])>,
+) -> BlockTerms<F> {
+    let half = F::from_f64(0.5);
+    let (mut dx, mut dy) = ([F::ZERO; BLOCK], [F::ZERO; BLOCK]);
+    for l in 0..BLOCK {
+        dx[l] = xs[l] - p[0];
+        dy[l] = ys[l] - p[1];
+    }
+    if let Some((size, half_size)) = torus {
+        for l in 0..BLOCK {
+            dx[l] = near_image(dx[l], size[0], half_size[0]);
+            dy[l] = near_image(dy[l], size[1], half_size[1]);
+        }
+    }
+    let mut out = BlockTerms {
+        tx: [F::ZERO; BLOCK],
+        ty: [F::ZERO; BLOCK],
+        near: 0,
+        later: 0,
+    };
+    let (mut near, mut later) = ([0u32; BLOCK], [0u32; BLOCK]);
+    for l in 0..BLOCK {
+        let rr = ri + rs[l];
+        let (px, py, touch, apart) = term(dx[l], dy[l], rr);
+        let j = first + l;
+        let touch = touch & (j != i);
+        // Coincident centres part along x, by id.
+        let away = if own < is[l] { -half } else { half };
+        let coincident = away * rr;
+        out.tx[l] = if touch & apart {
+            px
+        } else if touch {
+            coincident
+        } else {
+            F::ZERO
+        };
+        out.ty[l] = if touch & apart { py } else { F::ZERO };
+        near[l] = u32::from(touch);
+        later[l] = u32::from(touch & (j > i));
+    }
+    out.near = near.iter().sum();
+    out.later = later.iter().sum();
+    out
 }
 
 /// Runs the vehicles' contact rounds on the bodies in `scratch.bodies`, leaving the centres
@@ -133,6 +244,7 @@ pub(super) fn contact_rounds<F: Real>(
     listed: bool,
     scratch: &mut BodyScratch<F>,
     parallel: bool,
+    simd: SimdPath,
 ) -> RoundTotals {
     let n = scratch.bodies.x.len();
     scratch.index.build(&scratch.bodies, model.world, parallel);
@@ -188,62 +300,66 @@ pub(super) fn contact_rounds<F: Real>(
             .map(|((xn, yn), list)| (xn, yn, list, PartTotals::default()))
             .collect();
         fill(parallel, &mut work, 1, |c, (xn, yn, list, sums)| {
-            let first = c * PART;
-            if build_lists {
-                build_part(index, first, xn.len(), skin, list, sums);
-            }
-            let reach = index.max_radius() + drift;
-            let (bx, by) = index.centres();
-            let (radii, ids) = index.radii_ids();
-            for k in 0..xn.len() {
-                let i = first + k;
-                let p = [x[i], y[i]];
-                let ri = radii[i];
-                let mut push = Push {
-                    sx: F::ZERO,
-                    sy: F::ZERO,
-                    overlaps: 0,
-                    near: 0,
-                };
-                if list.used {
-                    let mine = &list.items[list.start[k] as usize..list.start[k + 1] as usize];
-                    for &j in mine {
-                        let j = j as usize;
-                        let (dx, dy) = index.offset_in(x, y, j, p);
-                        push.add_listed(dx, dy, ri + radii[j], j > i, || ids[i] < ids[j]);
-                    }
-                    sums.seen += mine.len() as u64;
-                } else {
-                    index.for_each_range(p, ri + reach, &mut |lo, hi| {
-                        // The sums in registers for the run; the closure's captures are not.
-                        let mut run = push;
-                        for j in lo..hi {
+            dispatch!(simd, || {
+                let first = c * PART;
+                if build_lists {
+                    build_part(index, first, xn.len(), skin, list, sums);
+                }
+                let reach = index.max_radius() + drift;
+                let (bx, by) = index.centres();
+                let (radii, ids) = index.radii_ids();
+                for k in 0..xn.len() {
+                    let i = first + k;
+                    let p = [x[i], y[i]];
+                    let ri = radii[i];
+                    let mut push = Push {
+                        sx: F::ZERO,
+                        sy: F::ZERO,
+                        overlaps: 0,
+                        near: 0,
+                    };
+                    if list.used {
+                        let mine = &list.items[list.start[k] as usize..list.start[k + 1] as usize];
+                        for &j in mine {
+                            let j = j as usize;
                             let (dx, dy) = index.offset_in(x, y, j, p);
-                            let rr = ri + radii[j];
-                            run.add(dx, dy, rr, j == i, j > i, || ids[i] < ids[j]);
+                            push.add_listed(dx, dy, ri + radii[j], j > i, || ids[i] < ids[j]);
                         }
-                        push = run;
-                        // Every other body of the run (a body that has left its cell may not
-                        // be in any run of its own query).
-                        sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
-                    });
+                        sums.seen += mine.len() as u64;
+                    } else {
+                        // Inlined, so that it is compiled for the dispatched width.
+                        index.for_each_range(
+                            p,
+                            ri + reach,
+                            #[inline(always)]
+                            |lo, hi| {
+                                // The sums in registers for the run; the closure's captures are not.
+                                let mut run = push;
+                                run.add_run(index, x, y, radii, ids, i, p, lo..hi);
+                                push = run;
+                                // Every other body of the run (a body that has left its cell may not
+                                // be in any run of its own query).
+                                sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                            },
+                        );
+                    }
+                    sums.near += u64::from(push.near);
+                    sums.overlaps += u64::from(push.overlaps);
+                    // Obstacles and walls hold in every round, so that bodies pressed against
+                    // them push back on the others.
+                    let p = [p[0] + push.sx, p[1] + push.sy];
+                    let (p, touched) = if holds { model.hold(p, ri) } else { (p, false) };
+                    sums.touched += u64::from(touched);
+                    xn[k] = p[0];
+                    yn[k] = p[1];
+                    let (dx, dy) = (p[0] - bx[i], p[1] - by[i]);
+                    let d2 = dx * dx + dy * dy;
+                    // A NaN centre (refused input aside, an overflow) never drifts.
+                    if d2 > sums.far {
+                        sums.far = d2;
+                    }
                 }
-                sums.near += u64::from(push.near);
-                sums.overlaps += u64::from(push.overlaps);
-                // Obstacles and walls hold in every round, so that bodies pressed against
-                // them push back on the others.
-                let p = [p[0] + push.sx, p[1] + push.sy];
-                let (p, touched) = if holds { model.hold(p, ri) } else { (p, false) };
-                sums.touched += u64::from(touched);
-                xn[k] = p[0];
-                yn[k] = p[1];
-                let (dx, dy) = (p[0] - bx[i], p[1] - by[i]);
-                let d2 = dx * dx + dy * dy;
-                // A NaN centre (refused input aside, an overflow) never drifts.
-                if d2 > sums.far {
-                    sums.far = d2;
-                }
-            }
+            })
         });
         let mut far = F::ZERO;
         for (_, _, _, sums) in &work {
@@ -388,8 +504,8 @@ mod tests {
     fn same_with_and_without_lists(band: bool) -> BodyScratch<f64> {
         let (model, mut listed) = crowd(band);
         let (_, mut queried) = crowd(band);
-        let a = contact_rounds(&model, 6, true, &mut listed, false);
-        let b = contact_rounds(&model, 6, false, &mut queried, false);
+        let a = contact_rounds(&model, 6, true, &mut listed, false, SimdPath::detect());
+        let b = contact_rounds(&model, 6, false, &mut queried, false, SimdPath::baseline());
         let n = listed.bodies.x.len();
         for g in 0..n {
             let (s, t) = (listed.slot[g] as usize, queried.slot[g] as usize);
@@ -404,6 +520,17 @@ mod tests {
             .filter(|&g| listed.x[listed.slot[g] as usize] != listed.bodies.x[g])
             .count();
         assert!(moved > n / 2, "{moved}");
+        // Queries vectorised at every width the CPU runs give the same bits too.
+        for simd in SimdPath::supported() {
+            let (_, mut wide) = crowd(band);
+            let c = contact_rounds(&model, 6, false, &mut wide, false, simd);
+            for g in 0..n {
+                let (s, t) = (queried.slot[g] as usize, wide.slot[g] as usize);
+                assert_eq!(queried.x[s].to_bits(), wide.x[t].to_bits(), "{simd:?}, {g}");
+                assert_eq!(queried.y[s].to_bits(), wide.y[t].to_bits(), "{simd:?}, {g}");
+            }
+            assert_eq!((c.pairs, c.touching), (b.pairs, b.touching));
+        }
         listed
     }
 
