@@ -103,6 +103,9 @@ pub(crate) struct IndexWorld<F> {
     pub(crate) min: [F; 2],
     pub(crate) size: [F; 2],
     pub(crate) torus: bool,
+    /// The narrowest cell wanted, besides the widest body: queries reaching `cell / 2` look
+    /// at 2 × 2 cells.
+    pub(crate) cell: f64,
 }
 
 impl<F: Real> NeighbourIndex<F> {
@@ -193,7 +196,7 @@ impl<F: Real> NeighbourIndex<F> {
             .fold(F::ZERO, |m, &r| if r > m { r } else { m });
         self.max_radius = max_radius;
         // Cells at least a body wide, and at most about four per body.
-        let mut cell = (max_radius + max_radius).to_f64().max(1e-9);
+        let mut cell = (max_radius + max_radius).to_f64().max(world.cell).max(1e-9);
         let (origin, extent) = if world.torus || n == 0 {
             (world.min, world.size)
         } else {
@@ -508,6 +511,7 @@ mod tests {
                 min: [0.0, 0.0],
                 size: [2.0, 2.0],
                 torus,
+                cell: 0.0,
             };
             index.build(&b, world, false);
             assert_eq!(index.len(), points.len());
@@ -552,6 +556,7 @@ mod tests {
             min: [0.0, 0.0],
             size: [2.0, 2.0],
             torus: false,
+            cell: 0.0,
         };
         let a = bodies(&points);
         let mut reversed = Bodies::default();

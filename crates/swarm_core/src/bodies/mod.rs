@@ -47,7 +47,7 @@ pub(crate) use index::{Bodies, IndexWorld};
 use crate::bounds::{Boundary, WorldBounds, wrap_coordinate};
 use crate::components::{AgentId, HeadingTrig, KindIndex, Position};
 use crate::config::{BodySettings, ContactSettings, VehicleKinds};
-use crate::lanes::{Real, SimdChoice};
+use crate::lanes::{LANES, Real, SimdChoice};
 use crate::obstacles::{ObstacleShape, Prim};
 use crate::parallel::Parallelism;
 
@@ -195,6 +195,9 @@ pub struct BodyModel<F: Real> {
     /// The world's corners when its edges are walls.
     pub(crate) walls: Option<([F; 2], [F; 2])>,
     pub(crate) world: IndexWorld<F>,
+    /// The narrowest cell of the index that sensing reads: twice the farthest any proximity
+    /// sensor sees, so that a vehicle's query looks at 2 × 2 cells.
+    sense_cell: f64,
     /// Each kind's body radius.
     pub(crate) radius: Vec<F>,
     /// Whether any kind has a proximity sensor.
@@ -224,6 +227,10 @@ impl<F: Real> BodyModel<F> {
             + 1e-9;
         let prims: Vec<Prim<F>> = settings.obstacles.iter().map(Prim::compile).collect();
         let size = bounds.size();
+        let proximity = kinds
+            .0
+            .iter()
+            .any(|k| k.sensors.iter().any(|s| s.proximity.is_some()));
         BodyModel {
             contacts: settings.contacts,
             occlusion: settings.occlusion,
@@ -249,12 +256,15 @@ impl<F: Real> BodyModel<F> {
                 min: [f(bounds.min.x), f(bounds.min.y)],
                 size: [f(size.x), f(size.y)],
                 torus: bounds.boundary == Boundary::Torus,
+                cell: 0.0,
+            },
+            sense_cell: if proximity {
+                2.0 * (margin + radius.iter().fold(0.0f64, |m, r| m.max(r.to_f64())))
+            } else {
+                0.0
             },
             radius,
-            proximity: kinds
-                .0
-                .iter()
-                .any(|k| k.sensors.iter().any(|s| s.proximity.is_some())),
+            proximity,
             shapes: settings.obstacles.clone(),
         }
     }
@@ -293,6 +303,7 @@ impl<F: Real> BodyModel<F> {
             r + 1e-3 * r + 1e-5 * (1.0 + p[0].to_f64().abs().max(p[1].to_f64().abs()))
         };
         for _ in 0..2 {
+            let mut moved = false;
             for &k in self.near_ids(p) {
                 // A disc that clears the obstacle's box is not moved by it: skip the exact
                 // test, which would leave it where it is.
@@ -303,9 +314,14 @@ impl<F: Real> BodyModel<F> {
                 }
                 if let Some(q) = self.prims[k as usize].push_out(p, radius) {
                     p = q;
-                    touched = true;
+                    moved = true;
                 }
             }
+            // A second pass from where the first began would move nothing.
+            if !moved {
+                break;
+            }
+            touched = true;
         }
         if let Some((lo, hi)) = self.walls {
             for k in 0..2 {
@@ -326,30 +342,28 @@ impl<F: Real> BodyModel<F> {
         (p, touched)
     }
 
-    /// The distance fraction in `[0, 1]` along `o + t·d` of the first wall; 1 when none is
-    /// nearer, 0 when `o` is outside the walls.
-    #[inline]
-    fn wall_ray(&self, o: [F; 2], d: [F; 2]) -> F {
+    /// The distance fraction in `[0, 1]` along `o + t·d` of the first wall, for each lane
+    /// of rays from `o` along `d`; 1 when none is nearer, 0 when `o` is outside the walls.
+    /// Without branches, so that the lanes vectorise.
+    #[inline(always)]
+    fn wall_rays(&self, o: [&[F; LANES]; 2], d: [&[F; LANES]; 2], t: &mut [F; LANES]) {
+        *t = [F::ONE; LANES];
         let Some((lo, hi)) = self.walls else {
-            return F::ONE;
+            return;
         };
-        let mut t = F::ONE;
+        let mut outside = [false; LANES];
         for k in 0..2 {
-            if o[k] < lo[k] || o[k] > hi[k] {
-                return F::ZERO;
-            }
-            let edge = if d[k] > F::ZERO {
-                (hi[k] - o[k]) / d[k]
-            } else if d[k] < F::ZERO {
-                (lo[k] - o[k]) / d[k]
-            } else {
-                F::ONE
-            };
-            if edge < t {
-                t = edge;
+            for i in 0..LANES {
+                let (o, d) = (o[k][i], d[k][i]);
+                outside[i] |= o < lo[k] || o > hi[k];
+                let to = if d > F::ZERO { hi[k] - o } else { lo[k] - o };
+                let edge = if d != F::ZERO { to / d } else { F::ONE };
+                t[i] = if edge < t[i] { edge } else { t[i] };
             }
         }
-        t
+        for i in 0..LANES {
+            t[i] = if outside[i] { F::ZERO } else { t[i] };
+        }
     }
 }
 
@@ -381,23 +395,54 @@ impl<F: Real> BodyView<'_, F> {
         self.model.near_ids(c)
     }
 
-    /// A proximity sensor's reading: the sensor at `o` looks along the unit direction `u`
-    /// for `range`, and sees the walls, the obstacles `obstacles` (those of
-    /// [`BodyView::obstacles`]) and the bodies in sorted places `candidates` (those of
-    /// [`BodyView::candidates`]). Both hold every obstacle and body its ray can reach; the
-    /// rest cannot lower the reading's minimum, so the order and any extra candidates change
-    /// no bit.
-    #[inline]
-    pub(crate) fn proximity(
+    /// Proximity sensors' readings, one per lane: the sensor of lane `i` at `o[.][i]` looks
+    /// along the unit direction `u[.][i]` for `range`, and sees the walls, the obstacles
+    /// `obstacles[i]` (those of [`BodyView::obstacles`]) and the bodies in sorted places
+    /// `candidates(i)` (those of [`BodyView::candidates`]), for the first `live` lanes. The
+    /// lists hold every obstacle and body a ray can reach; the rest cannot lower the
+    /// reading's minimum, so the order and any extra candidates change no bit.
+    #[inline(always)]
+    #[expect(clippy::too_many_arguments, reason = "a chunk's rays and what they see")]
+    pub(crate) fn proximity<'c>(
+        &self,
+        candidates: impl Fn(usize) -> &'c [u32],
+        obstacles: &[&[u32]; LANES],
+        live: usize,
+        o: [&[F; LANES]; 2],
+        u: [&[F; LANES]; 2],
+        range: F,
+        out: &mut [F; LANES],
+    ) {
+        let (mut dx, mut dy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+        for i in 0..LANES {
+            dx[i] = u[0][i] * range;
+            dy[i] = u[1][i] * range;
+        }
+        let mut t = [F::ONE; LANES];
+        self.model.wall_rays(o, [&dx, &dy], &mut t);
+        for i in 0..live {
+            let (seen, near) = (candidates(i), obstacles[i]);
+            if !seen.is_empty() || !near.is_empty() {
+                t[i] = self.nearest(seen, near, [o[0][i], o[1][i]], [dx[i], dy[i]], range, t[i]);
+            }
+        }
+        for i in 0..LANES {
+            out[i] = if i < live { F::ONE - t[i] } else { F::ZERO };
+        }
+    }
+
+    /// The smaller of `t` and the distance fraction along `o + t·d` (`d` of length `range`)
+    /// of the first of the obstacles `obstacles` and of the bodies in sorted places
+    /// `candidates`.
+    fn nearest(
         &self,
         candidates: &[u32],
         obstacles: &[u32],
         o: [F; 2],
-        u: [F; 2],
+        d: [F; 2],
         range: F,
+        mut t: F,
     ) -> F {
-        let d = [u[0] * range, u[1] * range];
-        let mut t = self.model.wall_ray(o, d);
         for &k in obstacles {
             if let Some(h) = self.model.prims[k as usize].ray(o, d)
                 && h < t
@@ -430,7 +475,7 @@ impl<F: Real> BodyView<'_, F> {
                 t = h;
             }
         }
-        F::ONE - t
+        t
     }
 
     /// Whether an obstacle hides a source at offset `d` from the sensor at `o`.
@@ -549,7 +594,11 @@ pub(crate) fn index_bodies<F: Real>(
 ) {
     gather(&model, &query, &mut scratch.bodies);
     let parallel = par.enabled_for(scratch.bodies.x.len() / 4, true);
-    index.build(&scratch.bodies, model.world, parallel);
+    let world = IndexWorld {
+        cell: model.sense_cell,
+        ..model.world
+    };
+    index.build(&scratch.bodies, world, parallel);
 }
 
 /// Runs `f(i, &mut out[i])` for every element, on the compute task pool when `parallel`, in
@@ -645,6 +694,65 @@ pub(crate) fn resolve_contacts<F: Real>(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The walls' rays across lanes give, lane by lane, the first wall along each ray as a
+    /// ray-by-ray reading finds it: axis-parallel rays (±0 components), starts outside the
+    /// walls and on them, and NaN.
+    #[test]
+    fn wall_rays_across_lanes_match_a_ray_at_a_time() {
+        fn one_ray(lo: [f64; 2], hi: [f64; 2], o: [f64; 2], d: [f64; 2]) -> f64 {
+            let mut t = 1.0f64;
+            for k in 0..2 {
+                if o[k] < lo[k] || o[k] > hi[k] {
+                    return 0.0;
+                }
+                let edge = if d[k] > 0.0 {
+                    (hi[k] - o[k]) / d[k]
+                } else if d[k] < 0.0 {
+                    (lo[k] - o[k]) / d[k]
+                } else {
+                    1.0
+                };
+                if edge < t {
+                    t = edge;
+                }
+            }
+            t
+        }
+        let bounds = WorldBounds {
+            min: glam::DVec2::ZERO,
+            max: glam::DVec2::new(4.0, 3.0),
+            boundary: Boundary::Walls,
+        };
+        let settings = BodySettings {
+            contacts: None,
+            obstacles: Vec::new(),
+            occlusion: false,
+        };
+        let kinds = VehicleKinds(vec![crate::VehicleParams::seed_body("2a")]);
+        let model = BodyModel::<f64>::new(&settings, &kinds, &bounds);
+        let mut next = crate::testing::uniform(0x5eed_0f0a_11aa_u64);
+        let (mut ox, mut oy, mut dx, mut dy) =
+            ([0.0; LANES], [0.0; LANES], [0.0; LANES], [0.0; LANES]);
+        for i in 0..LANES {
+            ox[i] = next() * 4.4 - 0.2;
+            oy[i] = next() * 3.3 - 0.15;
+            dx[i] = [0.0, -0.0, next() - 0.5, 3.0][i % 4];
+            dy[i] = [next() - 0.5, 0.7, -0.0, next() * 8.0 - 4.0][i % 4];
+        }
+        (ox[1], oy[1], ox[2], dy[3]) = (0.0, 3.0, 4.0, f64::NAN);
+        ox[5] = f64::NAN;
+        let mut t = [0.0; LANES];
+        model.wall_rays([&ox, &oy], [&dx, &dy], &mut t);
+        let (lo, hi) = ([0.0, 0.0], [4.0, 3.0]);
+        let mut hits = 0;
+        for i in 0..LANES {
+            let want = one_ray(lo, hi, [ox[i], oy[i]], [dx[i], dy[i]]);
+            assert_eq!(t[i].to_bits(), want.to_bits(), "lane {i}");
+            hits += usize::from(want > 0.0 && want < 1.0);
+        }
+        assert!(hits > 4, "{hits}");
+    }
 
     /// Many large obstacles coarsen the grid instead of filling memory, and a query still
     /// lists every obstacle near a point.

@@ -104,13 +104,20 @@ pub(crate) fn sense<F: Real, const S: usize>(
         if let Some(ray) = sensor.proximity {
             // An infrared sensor: the first body or obstacle along its ray.
             if let Some(view) = &cx.bodies {
-                for i in 0..live {
-                    let ux = cos[i] * ray.cos - sin[i] * ray.sin;
-                    let uy = sin[i] * ray.cos + cos[i] * ray.sin;
-                    let seen = &near[ends[i]..ends[i + 1]];
-                    let o = [wx[i], wy[i]];
-                    acc[i] = view.proximity(seen, obstacles[i], o, [ux, uy], ray.range);
+                let (mut ux, mut uy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+                for i in 0..LANES {
+                    ux[i] = cos[i] * ray.cos - sin[i] * ray.sin;
+                    uy[i] = sin[i] * ray.cos + cos[i] * ray.sin;
                 }
+                view.proximity(
+                    |i| &near[ends[i]..ends[i + 1]],
+                    &obstacles,
+                    live,
+                    [&wx, &wy],
+                    [&ux, &uy],
+                    ray.range,
+                    acc,
+                );
             }
             for v in acc.iter_mut() {
                 *v = sensor.gain * *v;
