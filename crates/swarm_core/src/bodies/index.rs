@@ -306,10 +306,10 @@ impl<F: Real> NeighbourIndex<F> {
         if (t as f64) > c { t - 1 } else { t }
     }
 
-    /// The cells along axis `k` that `[lo, hi]` overlaps, in order, wrapped on a torus, into
-    /// `out`; returns how many, or `None` when there are more than `out` holds.
+    /// The cells along axis `k` that `[lo, hi]` overlaps, in order: the first (wrapped on a
+    /// torus) and how many, the others following it and wrapping past the last cell.
     #[inline(always)]
-    fn axis_list(&self, lo: F, hi: F, k: usize, out: &mut [usize; 8]) -> Option<usize> {
+    fn axis_span(&self, lo: F, hi: F, k: usize) -> (usize, usize) {
         let d = self.dims[k] as i64;
         let (mut a, mut b) = (self.coordinate(lo, k), self.coordinate(hi, k));
         if self.torus.is_some() {
@@ -320,22 +320,9 @@ impl<F: Real> NeighbourIndex<F> {
             (a, b) = (a.max(0), b.min(d - 1));
         }
         if b < a {
-            return Some(0);
+            return (0, 0);
         }
-        let n = (b - a + 1) as usize;
-        if n > out.len() {
-            return None;
-        }
-        // One division, then steps that wrap.
-        let mut c = a.rem_euclid(d) as usize;
-        for slot in out.iter_mut().take(n) {
-            *slot = c;
-            c += 1;
-            if c == d as usize {
-                c = 0;
-            }
-        }
-        Some(n)
+        (a.rem_euclid(d) as usize, (b - a + 1) as usize)
     }
 
     /// The cell holding a centre: wrapped on a torus, as queries wrap, so that a centre
@@ -352,23 +339,6 @@ impl<F: Real> NeighbourIndex<F> {
             }
         };
         along(y, 1) * self.dims[0] + along(x, 0)
-    }
-
-    /// The cells along axis `k` that `[lo, hi]` overlaps, in order, wrapped on a torus: calls
-    /// `f` with each cell coordinate once.
-    #[inline]
-    fn axis_cells(&self, lo: F, hi: F, k: usize, mut f: impl FnMut(usize)) {
-        let d = self.dims[k] as i64;
-        let (a, b) = (self.coordinate(lo, k), self.coordinate(hi, k));
-        if self.torus.is_some() {
-            if b - a + 1 >= d {
-                (0..d as usize).for_each(f);
-            } else {
-                (a..=b).for_each(|c| f(c.rem_euclid(d) as usize));
-            }
-        } else {
-            (a.max(0)..=b.min(d - 1)).for_each(|c| f(c as usize));
-        }
     }
 
     /// Calls `f(slot, dx, dy)` for every body in the cells within `reach` of `p`, where
@@ -404,35 +374,23 @@ impl<F: Real> NeighbourIndex<F> {
     /// contiguous in the sorted arrays, so a query of 3 × 3 cells is 3 runs.
     #[inline(always)]
     pub(crate) fn for_each_range(&self, p: [F; 2], reach: F, mut f: impl FnMut(usize, usize)) {
-        let (mut xs, mut ys) = ([0usize; 8], [0usize; 8]);
-        let start = &self.start;
-        if let (Some(nx), Some(ny)) = (
-            self.axis_list(p[0] - reach, p[0] + reach, 0, &mut xs),
-            self.axis_list(p[1] - reach, p[1] + reach, 1, &mut ys),
-        ) {
-            // The common case, a few cells a side: each row's cells in runs without a wrap.
-            for &cy in &ys[..ny] {
-                let row = cy * self.dims[0];
-                let mut k = 0;
-                while k < nx {
-                    let first = xs[k];
-                    let mut last = first;
-                    while k + 1 < nx && xs[k + 1] == last + 1 {
-                        k += 1;
-                        last += 1;
-                    }
-                    k += 1;
-                    f(start[row + first] as usize, start[row + last + 1] as usize);
-                }
-            }
+        let (x0, nx) = self.axis_span(p[0] - reach, p[0] + reach, 0);
+        let (y0, ny) = self.axis_span(p[1] - reach, p[1] + reach, 1);
+        if nx == 0 {
             return;
         }
-        self.axis_cells(p[1] - reach, p[1] + reach, 1, |cy| {
-            self.axis_cells(p[0] - reach, p[0] + reach, 0, |cx| {
-                let c = cy * self.dims[0] + cx;
-                f(start[c] as usize, start[c + 1] as usize)
-            });
-        });
+        let (dx, dy) = (self.dims[0], self.dims[1]);
+        let start = &self.start;
+        // Each row's cells are one run, or two where they wrap past the last column.
+        let (first, wrapped) = ((x0 + nx).min(dx) - x0, (x0 + nx).saturating_sub(dx));
+        for r in 0..ny {
+            let cy = if y0 + r >= dy { y0 + r - dy } else { y0 + r };
+            let row = cy * dx;
+            f(start[row + x0] as usize, start[row + x0 + first] as usize);
+            if wrapped > 0 {
+                f(start[row] as usize, start[row + wrapped] as usize);
+            }
+        }
     }
 
     /// The offset from `p` to `(x[j], y[j])`, at its nearest image on a torus.
@@ -499,7 +457,9 @@ mod tests {
         }
     }
 
-    /// Every pair within `reach` is found, on a torus and in the open, whatever the order.
+    /// Every pair within `reach` is found, on a torus and in the open, whatever the order,
+    /// for queries of a few cells, of many (wrapping past the last column on a torus), and
+    /// of more than the whole torus.
     #[test]
     fn queries_find_every_body_in_reach() {
         let mut next = crate::testing::uniform(0x1234_5678_9abc_def0u64);
@@ -516,7 +476,7 @@ mod tests {
             index.build(&b, world, false);
             assert_eq!(index.len(), points.len());
             for (i, &(px, py)) in points.iter().enumerate() {
-                let reach = 0.13;
+                let reach = [0.13, 0.75, 1.5][i % 3];
                 let mut found = Vec::new();
                 index.for_each_near([px, py], reach, |j, dx, dy| {
                     if dx * dx + dy * dy <= reach * reach {

@@ -402,7 +402,10 @@ impl<F: Real> BodyView<'_, F> {
     /// lists hold every obstacle and body a ray can reach; the rest cannot lower the
     /// reading's minimum, so the order and any extra candidates change no bit.
     #[inline(always)]
-    #[expect(clippy::too_many_arguments, reason = "a chunk's rays and what they see")]
+    #[expect(
+        clippy::too_many_arguments,
+        reason = "a chunk's rays and what they see"
+    )]
     pub(crate) fn proximity<'c>(
         &self,
         candidates: impl Fn(usize) -> &'c [u32],
@@ -574,9 +577,14 @@ type MovableBodies<'w, 's, F> = Query<
     With<HeadingTrig<F>>,
 >;
 
-fn gather<F: Real>(model: &BodyModel<F>, query: &VehicleBodies<'_, '_, F>, out: &mut Bodies<F>) {
+/// The centre, radius and id of every vehicle of `bodies` (a query's items) into `out`.
+fn gather<'a, F: Real>(
+    model: &BodyModel<F>,
+    bodies: impl Iterator<Item = (&'a AgentId, &'a KindIndex, &'a Position<F>)>,
+    out: &mut Bodies<F>,
+) {
     out.clear();
-    for (id, kind, p) in query {
+    for (id, kind, p) in bodies {
         out.x.push(p.x);
         out.y.push(p.y);
         out.radius.push(model.radius[usize::from(kind.0)]);
@@ -592,7 +600,7 @@ pub(crate) fn index_bodies<F: Real>(
     mut scratch: ResMut<BodyScratch<F>>,
     query: VehicleBodies<F>,
 ) {
-    gather(&model, &query, &mut scratch.bodies);
+    gather(&model, query.iter(), &mut scratch.bodies);
     let parallel = par.enabled_for(scratch.bodies.x.len() / 4, true);
     let world = IndexWorld {
         cell: model.sense_cell,
@@ -632,16 +640,7 @@ pub(crate) fn resolve_contacts<F: Real>(
     mut query: MovableBodies<F>,
 ) {
     let scratch = &mut *scratch;
-    scratch.bodies.clear();
-    for (id, kind, p) in &query {
-        scratch.bodies.x.push(p.x);
-        scratch.bodies.y.push(p.y);
-        scratch
-            .bodies
-            .radius
-            .push(model.radius[usize::from(kind.0)]);
-        scratch.bodies.id.push(id.0);
-    }
+    gather(&model, query.iter(), &mut scratch.bodies);
     let n = scratch.bodies.x.len();
     let parallel = par.enabled_for(n / 4, true);
     let mut pairs = 0u64;
