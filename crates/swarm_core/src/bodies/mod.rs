@@ -195,8 +195,9 @@ pub struct BodyModel<F: Real> {
     /// The world's corners when its edges are walls.
     pub(crate) walls: Option<([F; 2], [F; 2])>,
     pub(crate) world: IndexWorld<F>,
-    /// The narrowest cell of the index that sensing reads: twice the farthest any proximity
-    /// sensor sees, so that a vehicle's query looks at 2 × 2 cells.
+    /// The narrowest cell of the index that sensing reads: twice the farthest a proximity
+    /// query reaches (a sensor's sight plus the largest body radius), so that a vehicle's
+    /// query looks at 2 × 2 cells; 0 without proximity sensors.
     sense_cell: f64,
     /// Each kind's body radius.
     pub(crate) radius: Vec<F>,
