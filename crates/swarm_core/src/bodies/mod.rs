@@ -347,10 +347,10 @@ impl<F: Real> BodyModel<F> {
     /// of rays from `o` along `d`; 1 when none is nearer, 0 when `o` is outside the walls.
     /// Without branches, so that the lanes vectorise.
     #[inline(always)]
-    fn wall_rays(&self, o: [&[F; LANES]; 2], d: [&[F; LANES]; 2], t: &mut [F; LANES]) {
-        *t = [F::ONE; LANES];
+    fn wall_rays(&self, o: [&[F; LANES]; 2], d: [&[F; LANES]; 2]) -> [F; LANES] {
+        let mut t = [F::ONE; LANES];
         let Some((lo, hi)) = self.walls else {
-            return;
+            return t;
         };
         let mut outside = [false; LANES];
         for k in 0..2 {
@@ -365,6 +365,7 @@ impl<F: Real> BodyModel<F> {
         for i in 0..LANES {
             t[i] = if outside[i] { F::ZERO } else { t[i] };
         }
+        t
     }
 }
 
@@ -422,8 +423,7 @@ impl<F: Real> BodyView<'_, F> {
             dx[i] = u[0][i] * range;
             dy[i] = u[1][i] * range;
         }
-        let mut t = [F::ONE; LANES];
-        self.model.wall_rays(o, [&dx, &dy], &mut t);
+        let mut t = self.model.wall_rays(o, [&dx, &dy]);
         for i in 0..live {
             let (seen, near) = (candidates(i), obstacles[i]);
             if !seen.is_empty() || !near.is_empty() {
@@ -742,8 +742,7 @@ mod tests {
         }
         (ox[1], oy[1], ox[2], dy[3]) = (0.0, 3.0, 4.0, f64::NAN);
         ox[5] = f64::NAN;
-        let mut t = [0.0; LANES];
-        model.wall_rays([&ox, &oy], [&dx, &dy], &mut t);
+        let t = model.wall_rays([&ox, &oy], [&dx, &dy]);
         let (lo, hi) = ([0.0, 0.0], [4.0, 3.0]);
         let mut hits = 0;
         for i in 0..LANES {

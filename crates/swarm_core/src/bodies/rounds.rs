@@ -137,10 +137,7 @@ impl<F: Real> Push<F> {
         self.sx += if apart { tx } else { F::ZERO };
         self.sy += if apart { ty } else { F::ZERO };
         if near & !apart {
-            // Coincident centres part along x, by id.
-            let half = F::from_f64(0.5);
-            let away = if lower() { -half } else { half };
-            self.sx += away * rr;
+            self.sx += parting(lower(), rr);
         }
     }
 }
@@ -158,6 +155,14 @@ fn term<F: Real>(dx: F, dy: F, rr: F) -> (F, F, bool, bool) {
     let d = d2.sqrt();
     let s = F::from_f64(0.5) * (rr - d) / d;
     (-dx * s, -dy * s, near, apart)
+}
+
+/// The push along x on a body whose centre coincides with another's, their radii summing to
+/// `rr`: the two part along x, the one with the `lower` id towards -x.
+#[inline(always)]
+fn parting<F: Real>(lower: bool, rr: F) -> F {
+    let half = F::from_f64(0.5);
+    (if lower { -half } else { half }) * rr
 }
 
 /// Candidates whose terms [`Push::add_run`] computes side by side.
@@ -191,7 +196,6 @@ fn block_terms<F: Real>(
     p: [F; 2],
     torus: Option<([F; 2], [F; 2])>,
 ) -> BlockTerms<F> {
-    let half = F::from_f64(0.5);
     let (mut dx, mut dy) = ([F::ZERO; BLOCK], [F::ZERO; BLOCK]);
     for l in 0..BLOCK {
         dx[l] = xs[l] - p[0];
@@ -215,9 +219,7 @@ fn block_terms<F: Real>(
         let (px, py, touch, apart) = term(dx[l], dy[l], rr);
         let j = first + l;
         let touch = touch & (j != i);
-        // Coincident centres part along x, by id.
-        let away = if own < is[l] { -half } else { half };
-        let coincident = away * rr;
+        let coincident = parting(own < is[l], rr);
         out.tx[l] = if touch & apart {
             px
         } else if touch {
@@ -333,12 +335,13 @@ pub(super) fn contact_rounds<F: Real>(
                             ri + reach,
                             #[inline(always)]
                             |lo, hi| {
-                                // The sums in registers for the run; the closure's captures are not.
+                                // The sums in registers for the run; the closure's
+                                // captures are not.
                                 let mut run = push;
                                 run.add_run(index, x, y, radii, ids, i, p, lo..hi);
                                 push = run;
-                                // Every other body of the run (a body that has left its cell may not
-                                // be in any run of its own query).
+                                // Every other body of the run (a body that has left its
+                                // cell may not be in any run of its own query).
                                 sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
                             },
                         );
