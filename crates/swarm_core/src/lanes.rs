@@ -85,6 +85,9 @@ pub trait Real:
     fn round_even(self) -> Self;
     /// Whether the value is finite.
     fn is_finite(self) -> bool;
+    /// Whether the two have the same bits (unlike `==`, tells -0 from +0 and equates a NaN
+    /// with itself).
+    fn same_bits(self, other: Self) -> bool;
     /// The correctly rounded square root (IEEE, so every vector width gives the same bits).
     fn sqrt(self) -> Self;
     /// `ln x` by the lane algorithm, for positive normal finite `x` (the uniforms of the
@@ -208,6 +211,11 @@ macro_rules! real_impl {
             #[inline(always)]
             fn is_finite(self) -> bool {
                 <$f>::is_finite(self)
+            }
+
+            #[inline(always)]
+            fn same_bits(self, other: Self) -> bool {
+                self.to_bits() == other.to_bits()
             }
 
             #[inline(always)]

@@ -69,7 +69,8 @@ pub struct ContactCounts {
     pub obstacle: u64,
     /// Pairs (i, j ≠ i) that the contact rounds examined, summed over bodies and rounds:
     /// every other body in the index cells a body's query (or the build of its candidate
-    /// list) covers, and every entry of its list a round reads, near or not.
+    /// list) covers, and every entry of its list a round reads, near or not. Bodies that a
+    /// round skips (at rest among bodies at rest) examine none.
     pub examined: u64,
     /// Of those, the pairs within contact distance, which move their bodies; each contact
     /// counts once for each of its two bodies.
@@ -543,6 +544,13 @@ pub(crate) struct BodyScratch<F: Real> {
     slot: Vec<u32>,
     /// The contact rounds' candidate lists, by part.
     lists: Vec<rounds::PartList>,
+    /// Whether the last round moved each body (its centre's bits changed), in the index's
+    /// sorted order, and the same for the round under way.
+    moved: Vec<u8>,
+    moved_next: Vec<u8>,
+    /// Whether rounds skip the bodies at rest among bodies at rest; always, but for the
+    /// tests that hold skipping to computing every body.
+    skip_resting: bool,
 }
 
 impl<F: Real> Default for BodyScratch<F> {
@@ -556,6 +564,9 @@ impl<F: Real> Default for BodyScratch<F> {
             yn: Vec::new(),
             slot: Vec::new(),
             lists: Vec::new(),
+            moved: Vec::new(),
+            moved_next: Vec::new(),
+            skip_resting: true,
         }
     }
 }

@@ -16,6 +16,11 @@
 //! that order (a query's pass computes every candidate's term side by side and adds the
 //! others as zeros, which change no bit), so the same terms are summed in the same order
 //! whichever is used, at any SIMD width: the choice changes no bit.
+//!
+//! A round computes only the bodies that the last round moved, or whose candidates it moved
+//! (every body in the first round and the first after a rebuild). Any other body would
+//! compute the same terms from the same bits as in the last round and stay where it is, so
+//! skipping it changes no bit either; a round that moves no body ends the rounds.
 
 use super::index::{IndexWorld, NeighbourIndex};
 use super::{BodyModel, BodyScratch, fill};
@@ -38,6 +43,10 @@ pub(super) struct PartList {
     items: Vec<u32>,
     /// Whether the lists are in use for the index as last built.
     used: bool,
+    /// The places in the part of the bodies a round computes.
+    active: Vec<u32>,
+    /// How many of the first `k` entries of `items` moved in the last round, by `k`.
+    upto: Vec<u32>,
 }
 
 /// What a part's pass counted.
@@ -51,6 +60,8 @@ struct PartTotals<F> {
     overlaps: u64,
     /// Bodies that touched an obstacle or a wall.
     touched: u64,
+    /// Bodies the round moved.
+    moved: u64,
 }
 
 /// What the rounds counted.
@@ -271,6 +282,9 @@ pub(super) fn contact_rounds<F: Real>(
     // The farthest any body has moved since the index was built.
     let mut drift = F::ZERO;
     let mut fresh = true;
+    // Whether every body is computed this round: the first, and the first after a rebuild
+    // (which renumbers the bodies, and with them the flags of the last round).
+    let mut all = true;
     for round in 0..iterations {
         let cell = scratch.index.cell_size();
         let quarter = F::from_f64(0.25) * if cell[0] < cell[1] { cell[0] } else { cell[1] };
@@ -278,6 +292,7 @@ pub(super) fn contact_rounds<F: Real>(
             scratch.rebuild(model.world, parallel);
             drift = F::ZERO;
             fresh = true;
+            all = true;
         }
         // Lists hold pairs that close by up to twice a quarter cell, with room for rounding.
         let skin = F::from_f64(2.125) * quarter;
@@ -290,85 +305,126 @@ pub(super) fn contact_rounds<F: Real>(
             xn,
             yn,
             lists,
+            moved,
+            moved_next,
             ..
         } = &mut *scratch;
         xn.resize(n, F::ZERO);
         yn.resize(n, F::ZERO);
-        let (index, x, y) = (&*index, &x[..], &y[..]);
+        moved.resize(n, 1);
+        moved_next.resize(n, 0);
+        let (index, x, y, moved) = (&*index, &x[..], &y[..], &moved[..]);
         let mut work: Vec<_> = xn
             .chunks_mut(PART)
             .zip(yn.chunks_mut(PART))
+            .zip(moved_next.chunks_mut(PART))
             .zip(lists.iter_mut())
-            .map(|((xn, yn), list)| (xn, yn, list, PartTotals::default()))
+            .map(|(((xn, yn), stirred), list)| (xn, yn, stirred, list, PartTotals::default()))
             .collect();
-        fill(parallel, &mut work, 1, |c, (xn, yn, list, sums)| {
-            dispatch!(simd, || {
-                let first = c * PART;
-                if build_lists {
-                    build_part(index, first, xn.len(), skin, list, sums);
-                }
-                let reach = index.max_radius() + drift;
-                let (bx, by) = index.centres();
-                let (radii, ids) = index.radii_ids();
-                for k in 0..xn.len() {
-                    let i = first + k;
-                    let p = [x[i], y[i]];
-                    let ri = radii[i];
-                    let mut push = Push {
-                        sx: F::ZERO,
-                        sy: F::ZERO,
-                        overlaps: 0,
-                        near: 0,
-                    };
-                    if list.used {
-                        let mine = &list.items[list.start[k] as usize..list.start[k + 1] as usize];
-                        for &j in mine {
-                            let j = j as usize;
-                            let (dx, dy) = index.offset_in(x, y, j, p);
-                            push.add_listed(dx, dy, ri + radii[j], j > i, || ids[i] < ids[j]);
+        fill(
+            parallel,
+            &mut work,
+            1,
+            |c, (xn, yn, stirred, list, sums)| {
+                dispatch!(simd, || {
+                    let first = c * PART;
+                    let len = xn.len();
+                    if build_lists {
+                        build_part(index, first, len, skin, list, sums);
+                    }
+                    let reach = index.max_radius() + drift;
+                    let (bx, by) = index.centres();
+                    let (radii, ids) = index.radii_ids();
+                    // A body at rest among bodies at rest since the last round would be computed
+                    // from the same bits as in it, and so stay where it is: only the others are
+                    // computed, listed first without a branch on each.
+                    xn.copy_from_slice(&x[first..first + len]);
+                    yn.copy_from_slice(&y[first..first + len]);
+                    stirred.fill(0);
+                    let mut active = std::mem::take(&mut list.active);
+                    let m = choose_active(
+                        index,
+                        x,
+                        y,
+                        moved,
+                        first,
+                        len,
+                        all,
+                        reach,
+                        list,
+                        &mut active,
+                    );
+                    for &k in &active[..m] {
+                        let k = k as usize;
+                        let i = first + k;
+                        let p = p_of(x, y, i);
+                        let ri = radii[i];
+                        let mut push = Push {
+                            sx: F::ZERO,
+                            sy: F::ZERO,
+                            overlaps: 0,
+                            near: 0,
+                        };
+                        if list.used {
+                            let mine =
+                                &list.items[list.start[k] as usize..list.start[k + 1] as usize];
+                            for &j in mine {
+                                let j = j as usize;
+                                let (dx, dy) = index.offset_in(x, y, j, p);
+                                push.add_listed(dx, dy, ri + radii[j], j > i, || ids[i] < ids[j]);
+                            }
+                            sums.seen += mine.len() as u64;
+                        } else {
+                            // Inlined, so that it is compiled for the dispatched width.
+                            index.for_each_range(
+                                p,
+                                ri + reach,
+                                #[inline(always)]
+                                |lo, hi| {
+                                    // The sums in registers for the run; the closure's
+                                    // captures are not.
+                                    let mut run = push;
+                                    run.add_run(index, x, y, radii, ids, i, p, lo..hi);
+                                    push = run;
+                                    // Every other body of the run (a body that has left its
+                                    // cell may not be in any run of its own query).
+                                    sums.seen +=
+                                        (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                                },
+                            );
                         }
-                        sums.seen += mine.len() as u64;
-                    } else {
-                        // Inlined, so that it is compiled for the dispatched width.
-                        index.for_each_range(
-                            p,
-                            ri + reach,
-                            #[inline(always)]
-                            |lo, hi| {
-                                // The sums in registers for the run; the closure's
-                                // captures are not.
-                                let mut run = push;
-                                run.add_run(index, x, y, radii, ids, i, p, lo..hi);
-                                push = run;
-                                // Every other body of the run (a body that has left its
-                                // cell may not be in any run of its own query).
-                                sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
-                            },
-                        );
+                        sums.near += u64::from(push.near);
+                        sums.overlaps += u64::from(push.overlaps);
+                        // Obstacles and walls hold in every round, so that bodies pressed against
+                        // them push back on the others.
+                        let q = [p[0] + push.sx, p[1] + push.sy];
+                        let (q, touched) = if holds { model.hold(q, ri) } else { (q, false) };
+                        sums.touched += u64::from(touched);
+                        xn[k] = q[0];
+                        yn[k] = q[1];
+                        let still = q[0].same_bits(p[0]) & q[1].same_bits(p[1]);
+                        stirred[k] = u8::from(!still);
+                        sums.moved += u64::from(!still);
                     }
-                    sums.near += u64::from(push.near);
-                    sums.overlaps += u64::from(push.overlaps);
-                    // Obstacles and walls hold in every round, so that bodies pressed against
-                    // them push back on the others.
-                    let p = [p[0] + push.sx, p[1] + push.sy];
-                    let (p, touched) = if holds { model.hold(p, ri) } else { (p, false) };
-                    sums.touched += u64::from(touched);
-                    xn[k] = p[0];
-                    yn[k] = p[1];
-                    let (dx, dy) = (p[0] - bx[i], p[1] - by[i]);
-                    let d2 = dx * dx + dy * dy;
-                    // A NaN centre (refused input aside, an overflow) never drifts.
-                    if d2 > sums.far {
-                        sums.far = d2;
+                    list.active = active;
+                    for k in 0..len {
+                        let (dx, dy) = (xn[k] - bx[first + k], yn[k] - by[first + k]);
+                        let d2 = dx * dx + dy * dy;
+                        // A NaN centre (refused input aside, an overflow) never drifts.
+                        if d2 > sums.far {
+                            sums.far = d2;
+                        }
                     }
-                }
-            })
-        });
+                })
+            },
+        );
         let mut far = F::ZERO;
-        for (_, _, _, sums) in &work {
+        let mut stirred = 0;
+        for (_, _, _, _, sums) in &work {
             if sums.far > far {
                 far = sums.far;
             }
+            stirred += sums.moved;
             totals.examined += sums.seen;
             totals.touching += sums.near;
             if round == 0 {
@@ -379,9 +435,85 @@ pub(super) fn contact_rounds<F: Real>(
         drop(work);
         std::mem::swap(&mut scratch.x, &mut scratch.xn);
         std::mem::swap(&mut scratch.y, &mut scratch.yn);
+        std::mem::swap(&mut scratch.moved, &mut scratch.moved_next);
         drift = far.sqrt();
+        all = !scratch.skip_resting;
+        if stirred == 0 {
+            // Every later round would start from the bits this one did.
+            break;
+        }
     }
     totals
+}
+
+/// Lists in `active` the places in the part from sorted place `first` of the bodies a round
+/// computes, and returns how many: every body when `all`, else those that the last round
+/// (`moved`, by sorted place) moved or that have a candidate it moved. The others would
+/// compute the same terms from the same bits as in the last round, and stay where it left
+/// them.
+#[expect(clippy::too_many_arguments, reason = "a part's view of the round")]
+#[inline(always)]
+fn choose_active<F: Real>(
+    index: &NeighbourIndex<F>,
+    x: &[F],
+    y: &[F],
+    moved: &[u8],
+    first: usize,
+    len: usize,
+    all: bool,
+    reach: F,
+    list: &mut PartList,
+    active: &mut Vec<u32>,
+) -> usize {
+    active.clear();
+    if all {
+        active.extend(0..len as u32);
+        return len;
+    }
+    active.resize(len, 0);
+    let mut m = 0;
+    let own = &moved[first..first + len];
+    if list.used {
+        // Moved candidates counted up to each list entry, so that a body's are the
+        // difference at the two ends of its list: no branch or loop per body.
+        let upto = &mut list.upto;
+        upto.clear();
+        upto.push(0u32);
+        let mut count = 0u32;
+        for &j in &list.items {
+            count += u32::from(moved[j as usize]);
+            upto.push(count);
+        }
+        let start = &list.start[..=len];
+        for k in 0..len {
+            let seen = upto[start[k + 1] as usize] - upto[start[k] as usize];
+            active[m] = k as u32;
+            m += usize::from((own[k] != 0) | (seen != 0));
+        }
+    } else {
+        let radii = index.radii_ids().0;
+        for (k, &mine) in own.iter().enumerate() {
+            let i = first + k;
+            let mut on = mine != 0;
+            if !on {
+                index.for_each_range(
+                    p_of(x, y, i),
+                    radii[i] + reach,
+                    #[inline(always)]
+                    |lo, hi| on |= moved[lo..hi].iter().any(|&m| m != 0),
+                );
+            }
+            active[m] = k as u32;
+            m += usize::from(on);
+        }
+    }
+    m
+}
+
+/// The centre of the body in sorted place `i`.
+#[inline(always)]
+fn p_of<F: Real>(x: &[F], y: &[F], i: usize) -> [F; 2] {
+    [x[i], y[i]]
 }
 
 /// Builds the candidate lists of the `len` bodies from sorted place `first`, from where
@@ -552,5 +684,82 @@ mod tests {
         // The band's part keeps no lists; a part of the sparse rest does.
         assert!(!listed.lists[0].used);
         assert!(listed.lists.iter().any(|l| l.used));
+    }
+
+    /// Bodies at rest among bodies at rest are skipped, with lists and with queries, and
+    /// the rounds give the bits of computing every body.
+    #[test]
+    fn skipping_bodies_at_rest_changes_no_bit() {
+        let (model, mut base) = crowd(false);
+        let d = 2.0 * model.radius[0];
+        let b = &mut base.bodies;
+        b.clear();
+        let mut next = crate::testing::uniform(0x7e57_u64);
+        let mut id = 0;
+        let mut add = |b: &mut super::super::index::Bodies<f64>, x: f64, y: f64| {
+            b.x.push(x);
+            b.y.push(y);
+            b.radius.push(model.radius[0]);
+            b.id.push((id * 7919) % 20_000);
+            id += 1;
+        };
+        // Below, clusters of two or three overlapping bodies, which part over a few rounds
+        // and then rest; above, bodies apart.
+        let (mut x, mut y) = (0.0, 0.0);
+        while y < 10.0 - 3.0 * d {
+            let cluster = if y < 5.0 {
+                2 + usize::from(next() < 0.5)
+            } else {
+                1
+            };
+            for _ in 0..cluster {
+                add(b, x + 0.6 * d * next(), y + 0.6 * d * next());
+            }
+            x += 3.0 * d;
+            if x > 10.0 - 3.0 * d {
+                (x, y) = (0.0, y + 3.0 * d);
+            }
+        }
+        let n = base.bodies.x.len();
+        let copy = |s: &BodyScratch<f64>| {
+            let mut t = BodyScratch::default();
+            t.bodies.x.clone_from(&s.bodies.x);
+            t.bodies.y.clone_from(&s.bodies.y);
+            t.bodies.radius.clone_from(&s.bodies.radius);
+            t.bodies.id.clone_from(&s.bodies.id);
+            t
+        };
+        for listed in [true, false] {
+            let mut skipping = copy(&base);
+            let mut every = copy(&base);
+            every.skip_resting = false;
+            let a = contact_rounds(&model, 8, listed, &mut skipping, false, SimdPath::detect());
+            let c = contact_rounds(&model, 8, listed, &mut every, false, SimdPath::detect());
+            let mut moved = 0;
+            for g in 0..n {
+                let (s, t) = (skipping.slot[g] as usize, every.slot[g] as usize);
+                assert_eq!(
+                    skipping.x[s].to_bits(),
+                    every.x[t].to_bits(),
+                    "{listed} {g}"
+                );
+                assert_eq!(
+                    skipping.y[s].to_bits(),
+                    every.y[t].to_bits(),
+                    "{listed} {g}"
+                );
+                moved += usize::from(skipping.x[s] != base.bodies.x[g]);
+            }
+            assert!(moved > n / 3 && moved < n, "{moved} of {n}");
+            assert_eq!(a.pairs, c.pairs);
+            // At least a third of the evaluations skipped.
+            assert!(
+                3 * a.examined < 2 * c.examined,
+                "{} {}",
+                a.examined,
+                c.examined
+            );
+            assert_eq!(skipping.lists.iter().any(|l| l.used), listed);
+        }
     }
 }
