@@ -37,6 +37,13 @@ pub struct NeighbourIndex<F: Real> {
     slot_of: Vec<u32>,
     max_radius: F,
     keys: Vec<u32>,
+    /// The place given to the build of each sorted body, by sorted place.
+    order: Vec<u32>,
+    /// `order` of the last [`NeighbourIndex::build`], and the bodies given to this one
+    /// gathered in it: bodies keep their cells from one build to the next, so sorting them
+    /// from that order reads and writes memory nearly in sequence.
+    hint: Vec<u32>,
+    hinted: Bodies<F>,
 }
 
 impl<F: Real> Default for NeighbourIndex<F> {
@@ -55,11 +62,15 @@ impl<F: Real> Default for NeighbourIndex<F> {
             slot_of: Vec::new(),
             max_radius: F::ZERO,
             keys: Vec::new(),
+            order: Vec::new(),
+            hint: Vec::new(),
+            hinted: Bodies::default(),
         }
     }
 }
 
 /// The bodies to index, in any order: centre, radius and id of each.
+#[derive(Debug)]
 pub(crate) struct Bodies<F> {
     pub(crate) x: Vec<F>,
     pub(crate) y: Vec<F>,
@@ -79,6 +90,15 @@ impl<F> Default for Bodies<F> {
 }
 
 impl<F> Bodies<F> {
+    fn slices(&self) -> BodySlices<'_, F> {
+        BodySlices {
+            x: &self.x,
+            y: &self.y,
+            radius: &self.radius,
+            id: &self.id,
+        }
+    }
+
     pub(crate) fn clear(&mut self) {
         self.x.clear();
         self.y.clear();
@@ -94,6 +114,26 @@ struct BodySlices<'a, F> {
     y: &'a [F],
     radius: &'a [F],
     id: &'a [u32],
+}
+
+/// Fills `columns` (centres' x and y, radii) and `id` with the bodies of `from` in `order`,
+/// each column in parallel parts.
+fn permute<F: Real>(
+    parallel: bool,
+    from: BodySlices<'_, F>,
+    order: &[u32],
+    columns: [&mut Vec<F>; 3],
+    id: &mut Vec<u32>,
+) {
+    let n = order.len();
+    for (v, from) in columns.into_iter().zip([from.x, from.y, from.radius]) {
+        v.clear();
+        v.resize(n, F::ZERO);
+        fill(parallel, v, PART, |t, v| *v = from[order[t] as usize]);
+    }
+    id.clear();
+    id.resize(n, 0);
+    fill(parallel, id, PART, |t, v| *v = from.id[order[t] as usize]);
 }
 
 /// The world as the index sees it.
@@ -159,16 +199,26 @@ impl<F: Real> NeighbourIndex<F> {
     /// either way.
     pub(crate) fn build(&mut self, bodies: &Bodies<F>, world: IndexWorld<F>, parallel: bool) {
         let b = bodies;
-        self.build_from(
-            BodySlices {
-                x: &b.x,
-                y: &b.y,
-                radius: &b.radius,
-                id: &b.id,
-            },
-            world,
-            parallel,
-        );
+        let n = b.x.len();
+        let mut hint = std::mem::take(&mut self.hint);
+        if hint.len() != n {
+            // The first build, or other bodies: any order sorts to the same index.
+            hint.clear();
+            hint.extend(0..n as u32);
+        }
+        // The bodies in the last build's order: the one pass that reads them at random.
+        let mut g = std::mem::take(&mut self.hinted);
+        let Bodies { x, y, radius, id } = &mut g;
+        permute(parallel, b.slices(), &hint, [x, y, radius], id);
+        self.build_from(g.slices(), world, parallel);
+        self.hinted = g;
+        // From places in the hinted order back to places in the order given.
+        for o in &mut self.order {
+            *o = hint[*o as usize];
+        }
+        self.set_slots();
+        std::mem::swap(&mut self.order, &mut hint);
+        self.hint = hint;
     }
 
     /// Rebuilds the index from the same bodies at new centres `x` and `y`, given in the
@@ -186,8 +236,20 @@ impl<F: Real> NeighbourIndex<F> {
             world,
             parallel,
         );
+        self.set_slots();
     }
 
+    /// Fills `slot_of` from `order`.
+    fn set_slots(&mut self) {
+        self.slot_of.clear();
+        self.slot_of.resize(self.order.len(), 0);
+        for (slot, &i) in self.order.iter().enumerate() {
+            self.slot_of[i as usize] = slot as u32;
+        }
+    }
+
+    /// Sorts `bodies` into the index, leaving in `order` the place in `bodies` of each
+    /// sorted body.
     fn build_from(&mut self, bodies: BodySlices<'_, F>, world: IndexWorld<F>, parallel: bool) {
         let n = bodies.x.len();
         let max_radius = bodies
@@ -253,9 +315,9 @@ impl<F: Real> NeighbourIndex<F> {
         for c in 0..n_cells {
             self.start[c + 1] += self.start[c];
         }
-        self.slot_of.clear();
-        self.slot_of.resize(n, 0);
-        let mut order = vec![0u32; n];
+        let mut order = std::mem::take(&mut self.order);
+        order.clear();
+        order.resize(n, 0);
         {
             let mut cursor: Vec<u32> = self.start[..n_cells].to_vec();
             for i in 0..n {
@@ -276,24 +338,14 @@ impl<F: Real> NeighbourIndex<F> {
             }
         }
         // The columns in sorted order, each gathered in parallel parts.
-        let order = &order;
-        for (v, from) in [
-            (&mut self.x, bodies.x),
-            (&mut self.y, bodies.y),
-            (&mut self.radius, bodies.radius),
-        ] {
-            v.clear();
-            v.resize(n, F::ZERO);
-            fill(parallel, v, PART, |slot, v| *v = from[order[slot] as usize]);
-        }
-        self.id.clear();
-        self.id.resize(n, 0);
-        fill(parallel, &mut self.id, PART, |slot, v| {
-            *v = bodies.id[order[slot] as usize];
-        });
-        for (slot, &i) in order.iter().enumerate() {
-            self.slot_of[i as usize] = slot as u32;
-        }
+        permute(
+            parallel,
+            bodies,
+            &order,
+            [&mut self.x, &mut self.y, &mut self.radius],
+            &mut self.id,
+        );
+        self.order = order;
     }
 
     /// The cell coordinate of `v` along axis `k`, unclamped.
@@ -531,5 +583,51 @@ mod tests {
         two.build(&reversed, world, false);
         assert_eq!(one.id, two.id);
         assert_eq!(one.x, two.x);
+    }
+
+    /// An index built again, sorting from the order of its last build, is the index built
+    /// afresh: after bodies moved and were given in another order, and after their number
+    /// changed.
+    #[test]
+    fn a_build_from_the_last_order_is_a_fresh_build() {
+        let mut next = crate::testing::uniform(0x0dd_ba11_u64);
+        let points: Vec<(f64, f64)> = (0..3000).map(|_| (next() * 3.0, next() * 3.0)).collect();
+        let world = IndexWorld {
+            min: [0.0, 0.0],
+            size: [3.0, 3.0],
+            torus: true,
+            cell: 0.0,
+        };
+        let mut kept = NeighbourIndex::default();
+        kept.build(&bodies(&points), world, false);
+        // Moved a little, and given in a shuffled order.
+        let first = bodies(&points);
+        let mut moved = Bodies::default();
+        for k in 0..points.len() {
+            let i = (k * 1777) % points.len();
+            moved
+                .x
+                .push((first.x[i] + 0.03 * (next() - 0.5)).rem_euclid(3.0));
+            moved
+                .y
+                .push((first.y[i] + 0.03 * (next() - 0.5)).rem_euclid(3.0));
+            moved.radius.push(first.radius[i]);
+            moved.id.push(first.id[i]);
+        }
+        let mut fewer = bodies(&points[..2000]);
+        fewer.x.reverse();
+        for b in [&moved, &moved, &fewer] {
+            kept.build(b, world, true);
+            let mut fresh = NeighbourIndex::default();
+            fresh.build(b, world, true);
+            assert_eq!(kept.id, fresh.id);
+            assert_eq!(kept.x, fresh.x);
+            assert_eq!(kept.y, fresh.y);
+            assert_eq!(kept.start, fresh.start);
+            assert_eq!(kept.slot_of, fresh.slot_of);
+            for i in 0..b.x.len() {
+                assert_eq!(kept.id(kept.slot_of(i)), b.id[i]);
+            }
+        }
     }
 }
