@@ -37,7 +37,8 @@ pub struct NeighbourIndex<F: Real> {
     slot_of: Vec<u32>,
     max_radius: F,
     keys: Vec<u32>,
-    /// The place given to the build of each sorted body, by sorted place.
+    /// While sorting, the place given to the build of each sorted body, by sorted place; a
+    /// reused buffer once `slot_of` and `hint` are set from it.
     order: Vec<u32>,
     /// `order` of the last [`NeighbourIndex::build`], and the bodies given to this one
     /// gathered in it: bodies keep their cells from one build to the next, so sorting them
@@ -217,6 +218,7 @@ impl<F: Real> NeighbourIndex<F> {
             *o = hint[*o as usize];
         }
         self.set_slots();
+        // This build's order is the next one's hint; the old hint's buffer becomes `order`'s.
         std::mem::swap(&mut self.order, &mut hint);
         self.hint = hint;
     }

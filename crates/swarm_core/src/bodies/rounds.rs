@@ -319,13 +319,13 @@ pub(super) fn contact_rounds<F: Real>(
             .zip(yn.chunks_mut(PART))
             .zip(moved_next.chunks_mut(PART))
             .zip(lists.iter_mut())
-            .map(|(((xn, yn), stirred), list)| (xn, yn, stirred, list, PartTotals::default()))
+            .map(|(((xn, yn), moved_now), list)| (xn, yn, moved_now, list, PartTotals::default()))
             .collect();
         fill(
             parallel,
             &mut work,
             1,
-            |c, (xn, yn, stirred, list, sums)| {
+            |c, (xn, yn, moved_now, list, sums)| {
                 dispatch!(simd, || {
                     let first = c * PART;
                     let len = xn.len();
@@ -340,7 +340,7 @@ pub(super) fn contact_rounds<F: Real>(
                     // computed, listed first without a branch on each.
                     xn.copy_from_slice(&x[first..first + len]);
                     yn.copy_from_slice(&y[first..first + len]);
-                    stirred.fill(0);
+                    moved_now.fill(0);
                     let mut active = std::mem::take(&mut list.active);
                     let m = choose_active(
                         index,
@@ -403,7 +403,7 @@ pub(super) fn contact_rounds<F: Real>(
                         xn[k] = q[0];
                         yn[k] = q[1];
                         let still = q[0].same_bits(p[0]) & q[1].same_bits(p[1]);
-                        stirred[k] = u8::from(!still);
+                        moved_now[k] = u8::from(!still);
                         sums.moved += u64::from(!still);
                     }
                     list.active = active;
@@ -419,12 +419,12 @@ pub(super) fn contact_rounds<F: Real>(
             },
         );
         let mut far = F::ZERO;
-        let mut stirred = 0;
+        let mut moved_bodies = 0;
         for (_, _, _, _, sums) in &work {
             if sums.far > far {
                 far = sums.far;
             }
-            stirred += sums.moved;
+            moved_bodies += sums.moved;
             totals.examined += sums.seen;
             totals.touching += sums.near;
             if round == 0 {
@@ -438,7 +438,7 @@ pub(super) fn contact_rounds<F: Real>(
         std::mem::swap(&mut scratch.moved, &mut scratch.moved_next);
         drift = far.sqrt();
         all = !scratch.skip_resting;
-        if stirred == 0 {
+        if moved_bodies == 0 {
             // Every later round would start from the bits this one did.
             break;
         }
