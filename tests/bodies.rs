@@ -61,34 +61,43 @@ fn clearance(s: &Scenario, p: DVec2, r: f64) -> (f64, bool) {
 }
 
 /// The largest overlap between any two bodies of radius `r`, by brute force over a grid of
-/// cells, on a torus of `period` or in the plane.
+/// cells at least `2r` wide, on a torus of `period` (whose cells tile the period exactly, so
+/// that cells across the seam are neighbours) or in the plane.
 fn largest_overlap(poses: &[Pose], r: f64, period: Option<f64>) -> f64 {
-    let cell = 2.0 * r;
+    let n = period.map(|l| ((l / (2.0 * r)).floor() as i64).max(1));
+    let cell = match (period, n) {
+        (Some(l), Some(n)) => l / n as f64,
+        _ => 2.0 * r,
+    };
+    let key_of = |x: f64| {
+        let k = (x / cell).floor() as i64;
+        n.map_or(k, |n| k.rem_euclid(n))
+    };
     let mut cells: std::collections::HashMap<(i64, i64), Vec<usize>> = Default::default();
     for (i, p) in poses.iter().enumerate() {
-        let key = (
-            (p.position.x / cell).floor() as i64,
-            (p.position.y / cell).floor() as i64,
-        );
-        cells.entry(key).or_default().push(i);
+        cells
+            .entry((key_of(p.position.x), key_of(p.position.y)))
+            .or_default()
+            .push(i);
     }
     let image = |d: f64| match period {
         Some(l) => d - l * (d / l).round(),
         None => d,
     };
-    let n = period.map(|l| (l / cell).floor() as i64);
     let mut worst: f64 = 0.0;
     for (i, p) in poses.iter().enumerate() {
-        let (cx, cy) = (
-            (p.position.x / cell).floor() as i64,
-            (p.position.y / cell).floor() as i64,
-        );
+        let (cx, cy) = (key_of(p.position.x), key_of(p.position.y));
+        let mut seen = Vec::new();
         for dy in -1..=1 {
             for dx in -1..=1 {
                 let mut key = (cx + dx, cy + dy);
                 if let Some(n) = n {
-                    key = (key.0.rem_euclid(n + 1), key.1.rem_euclid(n + 1));
+                    key = (key.0.rem_euclid(n), key.1.rem_euclid(n));
                 }
+                if seen.contains(&key) {
+                    continue;
+                }
+                seen.push(key);
                 for &j in cells.get(&key).into_iter().flatten() {
                     if j <= i {
                         continue;
@@ -207,6 +216,17 @@ fn overlaps_stay_under_one_percent_of_a_diameter() {
             sim.tick();
             pairs.push(sim.contact_counts().vehicle_pairs);
             let worst = largest_overlap(&sim.poses(), 0.05, period);
+            // The engine's own measure agrees with this one, and sees no body past a wall.
+            let measured = sim.overlaps();
+            assert!(
+                (measured.vehicles * d - worst).abs() < 1e-12,
+                "{boundary}, step {step}: {measured:?} against {worst}"
+            );
+            assert_eq!(measured.centres_inside, 0, "{boundary}, step {step}");
+            assert!(
+                measured.obstacles < 1e-9,
+                "{boundary}, step {step}: {measured:?}"
+            );
             if step >= 30 {
                 settled = settled.max(worst);
             }

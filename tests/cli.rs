@@ -477,6 +477,52 @@ fn bench_writes_its_csv_and_plot() {
 
 /// `swarm bench --scenario` times a scenario file's own model (here the chase, with carried
 /// sources) over the thread counts, and refuses a bad file or a clash with --agents.
+/// `swarm bench --scenario --overlap` notes the deepest overlaps over as many more steps;
+/// `--overlap` has no meaning beside `--render`.
+#[test]
+fn bench_measures_overlaps_after_the_timed_steps() {
+    let arena = crate::util::scenario("arena.ron");
+    let out = swarm_ok([
+        "bench".as_ref(),
+        "--scenario".as_ref(),
+        arena.as_os_str(),
+        "--threads".as_ref(),
+        "1".as_ref(),
+        "--steps".as_ref(),
+        "3".as_ref(),
+        "--repeats".as_ref(),
+        "1".as_ref(),
+        "--overlap".as_ref(),
+    ]);
+    let err = String::from_utf8(out.stderr).unwrap();
+    let note = err
+        .split("deepest overlaps after each of 3 more steps: ")
+        .nth(1)
+        .unwrap_or_else(|| panic!("{err}"));
+    let number = |after: &str| -> f64 {
+        note.split(after)
+            .next()
+            .unwrap()
+            .rsplit(' ')
+            .next()
+            .unwrap()
+            .parse()
+            .unwrap()
+    };
+    let vehicles = number(" D between vehicles");
+    let obstacles = number(" D into obstacles");
+    assert!((0.0..0.01).contains(&vehicles), "{note}");
+    assert!((0.0..1e-9).contains(&obstacles), "{note}");
+    assert!(note.contains("at most 0 centres inside"), "{note}");
+    let res = swarm([
+        "bench".as_ref(),
+        "--render".as_ref(),
+        arena.as_os_str(),
+        "--overlap".as_ref(),
+    ]);
+    assert_eq!(res.status.code(), Some(2), "{}", stderr(&res));
+}
+
 #[test]
 fn bench_times_a_scenario_file() {
     let dir = TempDir::new("bench-scenario");

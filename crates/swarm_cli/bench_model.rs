@@ -88,13 +88,16 @@ pub enum Model {
 }
 
 /// `swarm bench-worker`: runs one configuration on this process's thread count and prints
-/// its CSV row. One process per configuration keeps the peak-memory reading its own.
+/// its CSV row. One process per configuration keeps the peak-memory reading its own. With
+/// `overlap`, it then runs `steps` more steps, untimed, and notes the deepest overlaps after
+/// any of them.
 pub fn worker(
     model: &Model,
     steps: u64,
     repeats: u32,
     threads: usize,
     simd: Option<SimdPath>,
+    overlap: bool,
 ) -> Result<ExitCode> {
     let threads = swarm_core::init_compute_pool(threads);
     let before = status_bytes("VmRSS:").unwrap_or(0);
@@ -152,6 +155,17 @@ pub fn worker(
             per(contacts.examined),
             per(contacts.touching),
             contacts.examined as f64 / row.seconds_per_step
+        ));
+    }
+    if overlap {
+        let mut worst = swarm_core::Overlaps::default();
+        for _ in 0..steps {
+            sim.tick();
+            worst = worst.max(sim.overlaps());
+        }
+        note.push_str(&format!(
+            "; deepest overlaps after each of {steps} more steps: {:.3e} D between vehicles, {:.3e} D into obstacles or walls, at most {} centres inside",
+            worst.vehicles, worst.obstacles, worst.centres_inside
         ));
     }
     eprintln!("# {note}");
@@ -227,6 +241,9 @@ pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
                 .args(["--threads", &t.to_string()]);
             if let Some(path) = simd {
                 cmd.args(["--simd", path.name()]);
+            }
+            if args.overlap {
+                cmd.arg("--overlap");
             }
             let out = cmd
                 .stderr(Stdio::piped())

@@ -109,6 +109,9 @@ pub enum Command {
         threads: u16,
         #[arg(long)]
         simd: Option<String>,
+        /// Measure overlaps over as many more steps, untimed.
+        #[arg(long)]
+        overlap: bool,
     },
     /// Measure speed: the vehicle model over agent, source and thread counts, or frames per
     /// second of a scenario with --render.
@@ -304,6 +307,11 @@ pub struct BenchArgs {
     /// Override a field of the --scenario file, as `swarm run --set` does (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE", requires = "scenario")]
     pub set: Vec<String>,
+    /// After each configuration's timed steps, run as many more, untimed, and report the
+    /// deepest overlap after any of them: between two vehicles (a fraction of D), of a
+    /// vehicle into an obstacle or past a wall, and the most centres inside one.
+    #[arg(long, conflicts_with = "render")]
+    pub overlap: bool,
     /// Instead, measure frames per second of this scenario, simulated, drawn, encoded and
     /// written.
     #[arg(long, value_name = "SCENARIO")]

@@ -140,6 +140,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
             repeats,
             threads,
             simd,
+            overlap,
         } => {
             let precision = match precision.as_str() {
                 "f32" => swarm_core::Precision::F32,
@@ -154,7 +155,7 @@ fn dispatch(cli: Cli) -> anyhow::Result<ExitCode> {
                     sources,
                 },
             };
-            crate::bench_model::worker(&model, steps, repeats, usize::from(threads), simd)
+            crate::bench_model::worker(&model, steps, repeats, usize::from(threads), simd, overlap)
         }
         Command::Bench(args) => crate::bench::bench(&args, verbosity),
         Command::Completions { shell } => {

@@ -90,7 +90,10 @@ mod phases;
 mod schedule;
 mod sim;
 
-pub use bodies::{BodyModel, ContactCounts, IndexWanted, NeighbourIndex, Obstacle, ObstacleId};
+pub use bodies::{
+    BodyModel, ContactCounts, IndexWanted, NeighbourIndex, Obstacle, ObstacleId, Overlaps,
+    measure_overlaps,
+};
 pub use bounds::{Boundary, WorldBounds};
 pub use components::{
     ActiveWindow, AgentId, GradientFollower, Heading, HeadingTrig, KindIndex, MAX_SENSORS,

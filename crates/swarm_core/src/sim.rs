@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::bodies::{
     BodyModel, BodyScratch, ContactCounts, IndexWanted, NeighbourIndex, Obstacle, ObstacleId,
+    Overlaps,
 };
 use crate::bounds::WorldBounds;
 use crate::components::{
@@ -875,13 +876,7 @@ impl Simulation {
             })
             .collect();
         sources.sort_by_key(|(id, _)| *id);
-        let mut obstacles: Vec<(ObstacleId, ObstacleShape)> = self
-            .world
-            .query::<(&ObstacleId, &Obstacle)>()
-            .iter(&self.world)
-            .map(|(id, o)| (*id, o.0.clone()))
-            .collect();
-        obstacles.sort_by_key(|(id, _)| *id);
+        let obstacles = self.obstacle_shapes();
         let (contacts, occlusion) = crate::with_precision!(self.precision, F => {
             let model = self.world.resource::<BodyModel<F>>();
             (model.contacts, model.occlusion)
@@ -895,7 +890,7 @@ impl Simulation {
             precision: self.precision,
             bodies: BodySettings {
                 contacts,
-                obstacles: obstacles.into_iter().map(|(_, s)| s).collect(),
+                obstacles,
                 occlusion,
             },
         }
@@ -904,6 +899,37 @@ impl Simulation {
     /// What the last step's contact resolution counted.
     pub fn contact_counts(&self) -> ContactCounts {
         *self.world.resource::<ContactCounts>()
+    }
+
+    /// Every obstacle's shape, in id order.
+    fn obstacle_shapes(&mut self) -> Vec<ObstacleShape> {
+        let mut shapes: Vec<(ObstacleId, ObstacleShape)> = self
+            .world
+            .query::<(&ObstacleId, &Obstacle)>()
+            .iter(&self.world)
+            .map(|(id, o)| (*id, o.0.clone()))
+            .collect();
+        shapes.sort_by_key(|(id, _)| *id);
+        shapes.into_iter().map(|(_, s)| s).collect()
+    }
+
+    /// How deep the vehicles' bodies overlap each other, the obstacles and the walls now,
+    /// measured from the poses in f64 ([`crate::measure_overlaps`]): what the contact rule
+    /// bounds. About linear in the vehicles; point agents have no body.
+    pub fn overlaps(&mut self) -> Overlaps {
+        let kinds = self.world.resource::<VehicleKinds>().0.clone();
+        let bounds = *self.world.resource::<WorldBounds>();
+        let shapes = self.obstacle_shapes();
+        let extracted = self.extract();
+        let (mut centres, mut radii) = (Vec::new(), Vec::new());
+        for id in &extracted.ids {
+            let slot = id.0 as usize;
+            if let AgentBody::Vehicle(kind) = extracted.bodies[slot] {
+                centres.push(extracted.poses[slot].position);
+                radii.push(0.5 * kinds[usize::from(kind.0)].body_diameter);
+            }
+        }
+        crate::measure_overlaps(&centres, &radii, &bounds, &shapes)
     }
 
     /// Builds the [`NeighbourIndex`] before sensing every tick even when no proximity sensor

@@ -36,11 +36,13 @@
 //! first hold moves.
 
 mod index;
+mod overlap;
 mod rounds;
 
 use bevy_ecs::prelude::*;
 
 pub use index::NeighbourIndex;
+pub use overlap::{Overlaps, measure as measure_overlaps};
 
 pub(crate) use index::{Bodies, IndexWorld};
 
