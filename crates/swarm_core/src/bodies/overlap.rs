@@ -32,7 +32,8 @@ impl Overlaps {
 
 /// Measures the overlaps of discs centred at `centres` with radii `radii` in `bounds`, among
 /// `obstacles`. Pairs are found through a grid of cells two radii wide, so the cost is about
-/// linear in the bodies; obstacles are tested by their boxes first.
+/// linear in the bodies; obstacles are tested by their boxes first. A disc with a non-finite
+/// centre is left out.
 pub fn measure(
     centres: &[DVec2],
     radii: &[f64],
@@ -49,6 +50,9 @@ pub fn measure(
         .collect();
     let walls = bounds.boundary == Boundary::Walls;
     for (&p, &r) in centres.iter().zip(radii) {
+        if !p.is_finite() {
+            continue;
+        }
         let mut deepest: f64 = 0.0;
         let mut inside = false;
         for (prim, (lo, hi)) in &prims {
@@ -87,13 +91,14 @@ fn largest_pair(centres: &[DVec2], radii: &[f64], bounds: &WorldBounds) -> f64 {
     let (origin, extent) = if torus {
         (bounds.min, bounds.size())
     } else {
-        let lo = centres.iter().fold(DVec2::INFINITY, |m, c| m.min(*c));
-        let hi = centres.iter().fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
+        let finite = centres.iter().filter(|c| c.is_finite());
+        let lo = finite.clone().fold(DVec2::INFINITY, |m, c| m.min(*c));
+        let hi = finite.fold(DVec2::NEG_INFINITY, |m, c| m.max(*c));
+        if !lo.is_finite() {
+            return 0.0;
+        }
         (lo, hi - lo)
     };
-    if !(origin.is_finite() && extent.is_finite()) {
-        return f64::NAN;
-    }
     // Cells two radii wide, so that touching discs are in neighbouring cells, and at most
     // about four per body.
     let mut cell = 2.0 * widest;
@@ -148,15 +153,13 @@ fn largest_pair(centres: &[DVec2], radii: &[f64], bounds: &WorldBounds) -> f64 {
         near.clear();
         for dy in -1..=1 {
             for dx in -1..=1 {
-                let (x, y) = (cx + dx, cy + dy);
-                let cell = if torus {
-                    let (x, y) = (x.rem_euclid(dims[0] as i64), y.rem_euclid(dims[1] as i64));
-                    (y * dims[0] as i64 + x) as usize
+                let (mut x, mut y) = (cx + dx, cy + dy);
+                if torus {
+                    (x, y) = (x.rem_euclid(dims[0] as i64), y.rem_euclid(dims[1] as i64));
                 } else if x < 0 || y < 0 || x >= dims[0] as i64 || y >= dims[1] as i64 {
                     continue;
-                } else {
-                    (y * dims[0] as i64 + x) as usize
-                };
+                }
+                let cell = (y * dims[0] as i64 + x) as usize;
                 // A narrow torus wraps several neighbours onto one cell: visit it once.
                 if !near.contains(&cell) {
                     near.push(cell);
@@ -251,5 +254,30 @@ mod tests {
         let m = one(DVec2::new(0.5, 1.5));
         assert_eq!((m.obstacles, m.centres_inside), (0.0, 0));
         assert_eq!(m.vehicles, 0.0);
+    }
+
+    /// A disc with a non-finite centre is left out: the others measure as they would alone,
+    /// in an open world (whose grid spans the finite centres) and between walls.
+    #[test]
+    fn a_non_finite_centre_is_left_out() {
+        let centres = [
+            DVec2::new(0.0, 1.0),
+            DVec2::new(0.15, 1.0),
+            DVec2::new(1.0, 0.52),
+        ];
+        for boundary in [Boundary::SeedJump, Boundary::Walls] {
+            let b = bounds(boundary);
+            let alone = measure(&centres, &[0.1; 3], &b, &[]);
+            assert!((alone.vehicles - 0.25).abs() < 1e-12, "{alone:?}");
+            for bad in [f64::NAN, f64::INFINITY] {
+                let mut with = centres.to_vec();
+                with.insert(1, DVec2::new(bad, 1.0));
+                assert_eq!(
+                    measure(&with, &[0.1; 4], &b, &[]),
+                    alone,
+                    "{boundary:?} {bad}"
+                );
+            }
+        }
     }
 }
