@@ -192,8 +192,8 @@ fn a_light_behind_a_wall_is_unseen_until_the_vehicle_passes_the_wall() {
     assert!(nearest < 0.1, "the vehicle came no nearer than {nearest}");
 }
 
-/// A crowd at an area fraction of 0.3 on a torus, and in a walled box: after the first
-/// steps (the random start overlaps deeply), no two bodies overlap by more than 1% of D.
+/// A crowd at an area fraction of 0.3 on a torus, and in a walled box: placed apart, as
+/// contacts place groups, and after every step no two bodies overlap by more than 1% of D.
 #[test]
 fn overlaps_stay_under_one_percent_of_a_diameter() {
     for boundary in ["Torus", "Walls"] {
@@ -203,13 +203,16 @@ fn overlaps_stay_under_one_percent_of_a_diameter() {
                        wiring: [[0.0, 0.0]], bias: [1.0, 1.0])],
               noise: (heading: 0.3),
               vehicles: [(kind: \"wanderer\", count: 3000, region: (min: (x: 0.0, y: 0.0), max: (x: 8.86, y: 8.86)))],
-              contacts: (iterations: 16))"
+              contacts: (iterations: 24))"
         );
         let s = scenario_from_text("crowd.ron", &text);
         let period = (boundary == "Torus").then_some(8.86);
         let mut sim = Simulation::new(s.config.clone(), s.initial_state());
         let d = 0.1;
         let initial = largest_overlap(&sim.poses(), 0.05, period);
+        // Nor does any body start past a wall.
+        let start = sim.overlaps();
+        assert_eq!((start.vehicles, start.obstacles), (0.0, 0.0), "{boundary}");
         let mut settled: f64 = 0.0;
         let mut pairs = Vec::new();
         for step in 0..200 {
@@ -227,20 +230,49 @@ fn overlaps_stay_under_one_percent_of_a_diameter() {
                 measured.obstacles < 1e-9,
                 "{boundary}, step {step}: {measured:?}"
             );
-            if step >= 30 {
-                settled = settled.max(worst);
-            }
+            settled = settled.max(worst);
         }
         eprintln!(
-            "{boundary}: largest overlap at the start {:.3} D, after step 30 {:.5} D; pairs in contact {} at step 0, {} at the end",
+            "{boundary}: largest overlap at the start {:.3} D, after any step {:.5} D; pairs in contact after step 1 {}, largest {}",
             initial / d,
             settled / d,
             pairs[0],
-            pairs[199]
+            pairs.iter().max().unwrap()
         );
+        assert_eq!(initial, 0.0, "{boundary}: the group did not start apart");
         assert!(settled <= 0.01 * d, "{boundary}: {settled} overlap");
-        assert!(pairs[0] > pairs[199], "contacts did not resolve");
+        assert!(
+            pairs[0] > 0,
+            "{boundary}: the test needs contacts from the first step"
+        );
     }
+}
+
+/// Two groups sharing a region, each within the density that validation allows but together
+/// past the point where random placement jams: the first starts apart, the second's vehicles
+/// that find no room start overlapping, and no body starts in the obstacle.
+#[test]
+fn vehicles_that_find_no_room_start_overlapping_clear_of_the_obstacles() {
+    let group =
+        "(kind: \"wanderer\", count: 600, region: (min: (x: 0.0, y: 0.0), max: (x: 4.0, y: 4.0)))";
+    let text = format!(
+        "(steps: 1, seed: 2, world: (min: (x: 0.0, y: 0.0), max: (x: 4.0, y: 4.0), boundary: Torus),
+          kinds: [(name: \"wanderer\", sensors: [(position: (x: 0.05, y: 0.0), gain: 0.0)],
+                   wiring: [[0.0, 0.0]], bias: [1.0, 1.0])],
+          obstacles: [Circle(center: (x: 2.0, y: 2.0), radius: 0.5)],
+          vehicles: [{group}, {group}],
+          contacts: (iterations: 4))"
+    );
+    let s = scenario_from_text("shared.ron", &text);
+    let poses: Vec<Pose> = s.initial_state().agents.iter().map(|a| a.pose).collect();
+    assert_eq!(poses.len(), 1200);
+    let first = largest_overlap(&poses[..600], 0.05, Some(4.0));
+    let all = largest_overlap(&poses, 0.05, Some(4.0));
+    let start = Simulation::new(s.config.clone(), s.initial_state()).overlaps();
+    eprintln!("first group {first:e}, both {all:e}, {start:?}");
+    assert_eq!(first, 0.0);
+    assert!(all > 0.0, "the second group found room for every vehicle");
+    assert_eq!((start.obstacles, start.centres_inside), (0.0, 0));
 }
 
 /// One step of still vehicles packed at twice the area fraction of `crowd_1m.ron`, where
@@ -255,7 +287,7 @@ fn contact_rounds_find_every_overlapping_pair() {
               kinds: [(name: \"still\", sensors: [(position: (x: 0.05, y: 0.0), gain: 0.0)],
                        wiring: [[0.0, 0.0]], bias: [0.0, 0.0])],
               vehicles: [(kind: \"still\", count: 300, region: (min: (x: 0.0, y: 0.0), max: (x: {side}, y: {side})))],
-              contacts: (iterations: {rounds}))"
+              contacts: (iterations: {rounds}, overlapping_start: true))"
         );
         let s = scenario_from_text("packed.ron", &text);
         let mut sim = Simulation::new(s.config.clone(), s.initial_state());
@@ -390,6 +422,21 @@ fn bad_obstacles_and_placements_exit_2_naming_line_column_and_field() {
             "[|(kind: \"2a\", count",
         ),
         (
+            "vehicles: [(kind: \"2a\", pose: (x: 1.0, y: 1.0, theta: 0.0)), (kind: \"2a\", pose: (x: 1.05, y: 1.0, theta: 0.0))], contacts: (iterations: 4)",
+            "vehicles[1].pose: the vehicle's body would start overlapping that of vehicle 0 (with contacts on, bodies start apart unless contacts.overlapping_start is true)",
+            "pose: |(x: 1.05",
+        ),
+        (
+            "vehicles: [(kind: \"2a\", count: 3, region: (min: (x: 1.0, y: 1.0), max: (x: 1.0, y: 1.0)))], contacts: (iterations: 4)",
+            "vehicles[0]: the group's 3 bodies would cover 2.356 of its region, more than the 0.4 that random placement can keep apart",
+            "[|(kind: \"2a\", count",
+        ),
+        (
+            "vehicles: [(kind: \"2a\", count: 3, region: (min: (x: -1e308, y: 0.0), max: (x: 1e308, y: 1.0)))]",
+            "vehicles[0].region: is too large: its width or height is not a finite number",
+            "region: |(min",
+        ),
+        (
             "occlusion: true",
             "occlusion: shadows need obstacles to cast them",
             "occlusion: |true",
@@ -435,6 +482,18 @@ fn bad_obstacles_and_placements_exit_2_naming_line_column_and_field() {
             !dir.join(&format!("out{i}")).exists(),
             "{text}: wrote output"
         );
+    }
+    // With `overlapping_start`, bodies may start on top of each other.
+    for (i, (extra, _, _)) in cases[7..9].iter().enumerate() {
+        let extra = extra.replace(
+            "contacts: (iterations: 4)",
+            "contacts: (iterations: 4, overlapping_start: true)",
+        );
+        let path = dir.write(
+            &format!("packed{i}.ron"),
+            format!("(steps: 5, seed: 1, {extra})"),
+        );
+        swarm_ok(["validate".as_ref(), path.as_os_str()]);
     }
     // A value that an override set is not in the file, so its error names no line.
     let path = dir.write("good.ron", "(steps: 5, seed: 1, vehicles: [(kind: \"2a\", pose: (x: 0.2, y: 0.2, theta: 0.0))],\n obstacles: [Circle(center: (x: 1.0, y: 1.0), radius: 0.3)])");

@@ -477,8 +477,9 @@ fn bench_writes_its_csv_and_plot() {
 
 /// `swarm bench --scenario` times a scenario file's own model (here the chase, with carried
 /// sources) over the thread counts, and refuses a bad file or a clash with --agents.
-/// `swarm bench --scenario --overlap` notes the deepest overlaps over as many more steps;
-/// `--overlap` has no meaning beside `--render`.
+/// `swarm bench --scenario --overlap` notes the deepest overlaps at the start, over the first
+/// 2 steps and over as many more steps after the timed ones; `--overlap` has no meaning beside `--render` or without
+/// `--scenario`.
 #[test]
 fn bench_measures_overlaps_after_the_timed_steps() {
     let arena = crate::util::scenario("arena.ron");
@@ -496,7 +497,7 @@ fn bench_measures_overlaps_after_the_timed_steps() {
     ]);
     let err = String::from_utf8(out.stderr).unwrap();
     let note = err
-        .split("deepest overlaps after each of 3 more steps: ")
+        .split("deepest overlaps at the start, after each of the first 2 steps and after each of 3 more steps: ")
         .nth(1)
         .unwrap_or_else(|| panic!("{err}"));
     let number = |after: &str| -> f64 {
@@ -521,6 +522,15 @@ fn bench_measures_overlaps_after_the_timed_steps() {
         "--overlap".as_ref(),
     ]);
     assert_eq!(res.status.code(), Some(2), "{}", stderr(&res));
+    for flags in [
+        &["--overlap"][..],
+        &["--agents", "100", "--overlap"],
+        &["--agents", "100", "--set", "steps=3"],
+    ] {
+        let res = swarm(["bench"].iter().chain(flags));
+        assert_eq!(res.status.code(), Some(2), "{flags:?}: {}", stderr(&res));
+        assert!(stderr(&res).contains("--scenario"), "{}", stderr(&res));
+    }
 }
 
 #[test]

@@ -241,7 +241,7 @@ fn collect_counts_wall_and_vehicle_contacts() {
             contacts: (iterations: 4))),
         seed: 2,
         replicates: 1,
-        parameters: [(path: "vehicles[0].count", values: [4, 60])],
+        parameters: [(path: "vehicles[0].count", values: [4, 40])],
     )"#,
     );
     let out = dir.join("out");
@@ -274,7 +274,7 @@ fn collect_counts_wall_and_vehicle_contacts() {
             row[pairs].parse::<u64>().unwrap(),
         ));
     }
-    // Fear vehicles flee the light into the walls, and sixty of them crowd each other.
+    // Fear vehicles flee the light into the walls, and forty of them crowd each other.
     assert!(sums[1].0 > sums[0].0 && sums[0].0 > 0, "{sums:?}");
     assert!(sums[1].1 > sums[0].1, "{sums:?}");
 }

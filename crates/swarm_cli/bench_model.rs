@@ -89,8 +89,8 @@ pub enum Model {
 
 /// `swarm bench-worker`: runs one configuration on this process's thread count and prints
 /// its CSV row. One process per configuration keeps the peak-memory reading its own. With
-/// `overlap`, it then runs `steps` more steps, untimed, and notes the deepest overlaps after
-/// any of them.
+/// `overlap`, it then runs `steps` more steps, untimed, builds the world again and runs its
+/// first 2 steps, and notes the deepest overlaps at the start and after any of these steps.
 pub fn worker(
     model: &Model,
     steps: u64,
@@ -101,29 +101,35 @@ pub fn worker(
 ) -> Result<ExitCode> {
     let threads = swarm_core::init_compute_pool(threads);
     let before = status_bytes("VmRSS:").unwrap_or(0);
-    let (mut sim, precision, agents, sources) = match model {
-        &Model::Random {
-            precision,
-            agents,
-            sources,
-        } => {
-            let sim = swarm_scenario::population::vehicle_sim(
+    let build = || -> Result<(Simulation, Precision, u64, u32)> {
+        Ok(match model {
+            &Model::Random {
+                precision,
                 agents,
                 sources,
-                Boundary::SeedJump,
-                precision,
-            );
-            (sim, precision, agents, sources)
-        }
-        Model::Scenario(path, set) => {
-            let overrides = crate::load::parse_overrides(set)?;
-            let (_, s) =
-                crate::load::load_scenario(path, &overrides, swarm_scenario::DEFAULT_MAX_VEHICLES)?;
-            let sources = s.config.sources.0.len() as u32;
-            let sim = Simulation::new(s.config.clone(), s.initial_state());
-            (sim, s.config.precision, s.n_agents, sources)
-        }
+            } => {
+                let sim = swarm_scenario::population::vehicle_sim(
+                    agents,
+                    sources,
+                    Boundary::SeedJump,
+                    precision,
+                );
+                (sim, precision, agents, sources)
+            }
+            Model::Scenario(path, set) => {
+                let overrides = crate::load::parse_overrides(set)?;
+                let (_, s) = crate::load::load_scenario(
+                    path,
+                    &overrides,
+                    swarm_scenario::DEFAULT_MAX_VEHICLES,
+                )?;
+                let sources = s.config.sources.0.len() as u32;
+                let sim = Simulation::new(s.config.clone(), s.initial_state());
+                (sim, s.config.precision, s.n_agents, sources)
+            }
+        })
     };
+    let (mut sim, precision, agents, sources) = build()?;
     if let Some(path) = simd {
         sim.set_simd_path(path);
     }
@@ -163,8 +169,20 @@ pub fn worker(
             sim.tick();
             worst = worst.max(sim.overlaps());
         }
+        // The first steps, from the start, again: measuring them in the warm-up would have
+        // counted the measure's memory in the peak.
+        drop(sim);
+        let mut fresh = build()?.0;
+        if let Some(path) = simd {
+            fresh.set_simd_path(path);
+        }
+        worst = worst.max(fresh.overlaps());
+        for _ in 0..2 {
+            fresh.tick();
+            worst = worst.max(fresh.overlaps());
+        }
         note.push_str(&format!(
-            "; deepest overlaps after each of {steps} more steps: {:.3e} D between vehicles, {:.3e} D into obstacles or walls, at most {} centres inside",
+            "; deepest overlaps at the start, after each of the first 2 steps and after each of {steps} more steps: {:.3e} D between vehicles, {:.3e} D into obstacles or walls, at most {} centres inside",
             worst.vehicles, worst.obstacles, worst.centres_inside
         ));
     }
@@ -174,6 +192,15 @@ pub fn worker(
 
 /// `swarm bench` without `--render`.
 pub fn bench_model(args: &BenchArgs, verbosity: Verbosity) -> Result<ExitCode> {
+    // Clap leaves `requires = "scenario"` unchecked beside --agents, which conflicts with it.
+    if args.scenario.is_none() {
+        if args.overlap {
+            bail!("--overlap measures a scenario's bodies and needs --scenario");
+        }
+        if !args.set.is_empty() {
+            bail!("--set overrides a field of the --scenario file and needs --scenario");
+        }
+    }
     let mut precisions = Vec::new();
     for p in &args.precision {
         precisions.push(match p.as_str() {

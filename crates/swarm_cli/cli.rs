@@ -307,10 +307,11 @@ pub struct BenchArgs {
     /// Override a field of the --scenario file, as `swarm run --set` does (repeatable).
     #[arg(long = "set", value_name = "PATH=VALUE", requires = "scenario")]
     pub set: Vec<String>,
-    /// After each configuration's timed steps, run as many more, untimed, and report the
-    /// deepest overlap after any of them: between two vehicles (a fraction of D), of a
-    /// vehicle into an obstacle or past a wall, and the most centres inside one.
-    #[arg(long, conflicts_with = "render")]
+    /// After each configuration's timed steps, run as many more, untimed, then the first 2
+    /// steps again from the start, and report the deepest overlap at the start and after any
+    /// of these steps: between two vehicles (a fraction of D), of a vehicle into an obstacle
+    /// or past a wall, and the most centres inside one. Needs --scenario.
+    #[arg(long, requires = "scenario", conflicts_with = "render")]
     pub overlap: bool,
     /// Instead, measure frames per second of this scenario, simulated, drawn, encoded and
     /// written.

@@ -249,6 +249,13 @@ pub enum Controller {
 }
 
 impl VehicleParams {
+    /// The radius of the vehicle's disc, `D/2`: what contacts, proximity rays and overlap
+    /// measures take as its body.
+    #[inline]
+    pub fn body_radius(&self) -> f64 {
+        0.5 * self.body_diameter
+    }
+
     /// A vehicle with the seed's body: `r = 0.05`, `D = 0.1`, `pstep = 0.005`, `ostep = 4`,
     /// two sensors of gain 10 at `r·(cos ±π/4, sin ±π/4)`, and no connections yet.
     pub fn seed_body(name: &str) -> Self {

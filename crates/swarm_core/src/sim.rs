@@ -917,7 +917,9 @@ impl Simulation {
     /// measured from the poses in f64 ([`crate::measure_overlaps`]): what the contact rule
     /// bounds. About linear in the vehicles; point agents have no body.
     pub fn overlaps(&mut self) -> Overlaps {
-        let kinds = self.world.resource::<VehicleKinds>().0.clone();
+        let kind_radius: Vec<f64> = (self.world.resource::<VehicleKinds>().0.iter())
+            .map(crate::VehicleParams::body_radius)
+            .collect();
         let bounds = *self.world.resource::<WorldBounds>();
         let shapes = self.obstacle_shapes();
         let extracted = self.extract();
@@ -926,7 +928,7 @@ impl Simulation {
             let slot = id.0 as usize;
             if let AgentBody::Vehicle(kind) = extracted.bodies[slot] {
                 centres.push(extracted.poses[slot].position);
-                radii.push(0.5 * kinds[usize::from(kind.0)].body_diameter);
+                radii.push(kind_radius[usize::from(kind.0)]);
             }
         }
         crate::measure_overlaps(&centres, &radii, &bounds, &shapes)

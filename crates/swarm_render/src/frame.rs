@@ -88,7 +88,7 @@ impl BodyShape {
     fn new(params: &VehicleParams, scale: DVec2) -> Self {
         // The seed draws the body with radius D/2, wheels with radius 0.2*s and sensors with
         // radius 0.1*s, where s = D/2 is its `scale`.
-        let r = 0.5 * params.body_diameter;
+        let r = params.body_radius();
         let radius = scale * r;
         BodyShape {
             wheels: [DVec2::new(0.0, r), DVec2::new(0.0, -r)],

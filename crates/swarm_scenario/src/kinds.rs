@@ -137,7 +137,7 @@ pub fn preset(name: &str) -> Option<KindPreset> {
 /// The `"avoider"` preset.
 fn avoider() -> VehicleParams {
     let mut params = VehicleParams::seed_body("avoider");
-    let r = 0.5 * params.body_diameter;
+    let r = params.body_radius();
     params.sensors = AVOIDER_DIRECTIONS
         .iter()
         .map(|&direction| SensorSpec {

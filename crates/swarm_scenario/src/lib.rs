@@ -31,6 +31,7 @@ mod locate;
 mod overrides;
 pub mod population;
 mod raw;
+mod spacing;
 mod sweep;
 mod validate;
 
@@ -49,6 +50,7 @@ pub use sweep::{
     SweepRun, SweepValue, check_slurm_word, load_sweep, parse_sweep, run_scenario,
 };
 pub use validate::{
-    DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_STEPS, MAX_VEHICLE_ENTRIES,
-    Scenario, agent_rng, derive_seed, human_bytes, load, load_text, validate,
+    DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_PLACEMENT_DRAWS,
+    MAX_START_AREA_FRACTION, MAX_STEPS, MAX_VEHICLE_ENTRIES, Scenario, agent_rng, derive_seed,
+    human_bytes, load, load_text, validate,
 };

@@ -63,6 +63,12 @@ pub struct RawContacts {
     /// Rounds of overlap resolution per step (4 by default, 1 to 64).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iterations: Option<u32>,
+    /// Whether bodies may start overlapping. By default (`false`) a group draws each vehicle's
+    /// position again while its body would overlap one placed before it (or, under `Walls`,
+    /// cross a wall), and single vehicles whose bodies overlap are refused; `true` places
+    /// them as without contacts, for workloads that start packed on purpose.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub overlapping_start: bool,
 }
 
 /// A static obstacle.

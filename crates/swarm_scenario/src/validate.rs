@@ -10,11 +10,12 @@ use swarm_core::{
     MotorLimits, MutualSettings, N_MOTORS, NoiseSettings, Pose, Precision, Response, SensorSpec,
     SimConfig, SimState, Source, Sources, VehicleKinds, VehicleParams, WorldBounds, splitmix64,
 };
-use swarm_core::{BodySettings, ContactSettings, ObstacleShape};
+use swarm_core::{BodySettings, Boundary, ContactSettings, ObstacleShape};
 
 use crate::error::ScenarioError;
 use crate::kinds::{KIND_NAMES, KindPreset, preset};
 use crate::raw::{RawKind, RawMotion, RawPoint, RawRender, RawScenario, RawVehicles};
+use crate::spacing::Placed;
 
 /// The default limit on the number of vehicles in one scenario.
 pub const DEFAULT_MAX_VEHICLES: u64 = 100_000_000;
@@ -129,34 +130,16 @@ impl Scenario {
     /// in scenario order.
     ///
     /// Each agent of a group draws from its own random stream, keyed by the seed and its id,
-    /// so placement does not depend on the order or threads it is computed with.
+    /// again while its body would touch an obstacle. Without contacts (or with
+    /// `contacts.overlapping_start`) its pose depends on nothing else, so placement does not
+    /// depend on the order or threads it is computed with. With contacts, a group's vehicle
+    /// also draws again while its body would overlap one placed before it (every single
+    /// vehicle, then the groups' vehicles in id order) or cross a wall; one that finds no
+    /// such spot in [`MAX_PLACEMENT_DRAWS`] draws takes its first draw clear of the
+    /// obstacles and starts overlapping, for the contacts to part. Validation refuses groups
+    /// dense enough for that to be likely ([`MAX_START_AREA_FRACTION`]).
     pub fn initial_state(&self) -> SimState {
-        let mut agents = Vec::with_capacity(self.n_agents as usize);
-        let boxes = self.obstacle_boxes();
-        let state = |id: usize, body, pose| AgentState {
-            id: swarm_core::AgentId(id as u32),
-            body,
-            pose,
-        };
-        for entry in &self.entries {
-            match entry.placement {
-                Placement::Single(pose) => agents.push(state(agents.len(), entry.body, pose)),
-                Placement::Group {
-                    count,
-                    min,
-                    max,
-                    heading,
-                } => {
-                    let radius = self.body_radius(entry.body);
-                    for _ in 0..count {
-                        let id = agents.len() as u64;
-                        // check_placement has drawn the same poses, so every one is found.
-                        let (pose, _) = self.group_pose(&boxes, id, min, max, heading, radius);
-                        agents.push(state(agents.len(), entry.body, pose));
-                    }
-                }
-            }
-        }
+        let agents = self.place(true, false).0;
         SimState {
             step: 0,
             next_id: agents.len() as u32,
@@ -166,13 +149,26 @@ impl Scenario {
     }
 }
 
+/// Why a vehicle has no valid starting place.
+enum Misplaced {
+    /// The body of the single vehicle of entry `entry` touches obstacle `obstacle`.
+    InObstacle { entry: usize, obstacle: usize },
+    /// Vehicle `member` of group `entry` (agent `id`) found no spot clear of the obstacles.
+    NoRoom { entry: usize, member: u64, id: u64 },
+}
+
 impl Scenario {
     /// The radius of a body: half its kind's diameter; 0 for a point agent.
     fn body_radius(&self, body: AgentBody) -> f64 {
         match body {
-            AgentBody::Vehicle(k) => 0.5 * self.config.kinds.0[usize::from(k.0)].body_diameter,
+            AgentBody::Vehicle(k) => self.config.kinds.0[usize::from(k.0)].body_radius(),
             AgentBody::Gradient(_) => 0.0,
         }
+    }
+
+    /// Whether bodies start clear of each other: contacts on, without `overlapping_start`.
+    fn starts_apart(&self) -> bool {
+        self.raw.contacts.is_some_and(|c| !c.overlapping_start)
     }
 
     /// Each obstacle's bounding box, computed once for a pass over the vehicles (a rotated
@@ -192,15 +188,131 @@ impl Scenario {
         })
     }
 
+    /// An empty [`Placed`] for the bodies of the entries that `take` accepts, or `None` when
+    /// none has a size.
+    fn placed_set(&self, take: impl Fn(&Entry) -> bool) -> Option<Placed> {
+        let (mut lo, mut hi) = (DVec2::INFINITY, DVec2::NEG_INFINITY);
+        let (mut radius, mut bodies) = (0.0f64, 0usize);
+        for entry in self.entries.iter().filter(|e| take(e)) {
+            let r = self.body_radius(entry.body);
+            if r <= 0.0 {
+                continue;
+            }
+            radius = radius.max(r);
+            let (count, a, b) = match entry.placement {
+                Placement::Single(pose) => (1, pose.position, pose.position),
+                Placement::Group {
+                    count, min, max, ..
+                } => (count, min, max),
+            };
+            bodies = bodies.saturating_add(count as usize);
+            lo = lo.min(a);
+            hi = hi.max(b);
+        }
+        (bodies > 0).then(|| Placed::new(self.config.bounds, lo, hi, 2.0 * radius, bodies))
+    }
+
+    /// Every agent's starting state, and the first vehicle whose body touches an obstacle
+    /// (after which, with `stop`, nothing more is placed). With `apart` (and contacts that
+    /// start bodies apart), groups keep clear of the bodies placed before them.
+    /// With `stop` (a check), the returned states are empty.
+    fn place(&self, apart: bool, stop: bool) -> (Vec<AgentState>, Option<Misplaced>) {
+        let mut agents = Vec::with_capacity(if stop { 0 } else { self.n_agents as usize });
+        // The next agent's id.
+        let mut n = 0usize;
+        let boxes = self.obstacle_boxes();
+        let mut placed = if apart && self.starts_apart() {
+            self.placed_set(|_| true)
+        } else {
+            None
+        };
+        // Single vehicles first, so that groups, wherever they are listed, avoid them all.
+        if let Some(placed) = &mut placed {
+            let mut id = 0u32;
+            for e in &self.entries {
+                match e.placement {
+                    Placement::Single(pose) => {
+                        let r = self.body_radius(e.body);
+                        if r > 0.0 {
+                            placed.insert(pose.position, r, id);
+                        }
+                        id += 1;
+                    }
+                    Placement::Group { count, .. } => id += count as u32,
+                }
+            }
+        }
+        let mut push = |id: &mut usize, body, pose| {
+            if !stop {
+                agents.push(AgentState {
+                    id: swarm_core::AgentId(*id as u32),
+                    body,
+                    pose,
+                });
+            }
+            *id += 1;
+        };
+        let mut misplaced = None;
+        'entries: for (entry, e) in self.entries.iter().enumerate() {
+            let radius = self.body_radius(e.body);
+            match e.placement {
+                Placement::Single(pose) => {
+                    if misplaced.is_none()
+                        && let Some(obstacle) = self.obstacle_at(&boxes, pose.position, radius)
+                    {
+                        misplaced = Some(Misplaced::InObstacle { entry, obstacle });
+                        if stop {
+                            break 'entries;
+                        }
+                    }
+                    push(&mut n, e.body, pose);
+                }
+                Placement::Group {
+                    count,
+                    min,
+                    max,
+                    heading,
+                } => {
+                    let mut bodies = placed.as_mut().filter(|_| radius > 0.0);
+                    for member in 0..count {
+                        let id = n as u64;
+                        let (pose, clear) = self.group_pose(
+                            &boxes,
+                            bodies.as_deref(),
+                            id,
+                            [min, max],
+                            heading,
+                            radius,
+                        );
+                        if !clear && misplaced.is_none() {
+                            misplaced = Some(Misplaced::NoRoom { entry, member, id });
+                            if stop {
+                                break 'entries;
+                            }
+                        }
+                        if let Some(b) = bodies.as_deref_mut() {
+                            b.insert(pose.position, radius, id as u32);
+                        }
+                        push(&mut n, e.body, pose);
+                    }
+                }
+            }
+        }
+        (agents, misplaced)
+    }
+
     /// Group vehicle `id`'s pose: drawn from its own stream in the region (x, y, then the
-    /// heading), and, while its disc would touch an obstacle, x and y drawn again, at most
-    /// [`MAX_PLACEMENT_DRAWS`] times. Returns the pose and whether it is clear.
+    /// heading), and, while its disc would touch an obstacle, or, with `placed`, overlap a
+    /// body of it or cross a wall, x and y drawn again, at most [`MAX_PLACEMENT_DRAWS`]
+    /// times. With `placed`, a vehicle that finds no spot clear of all three takes its first
+    /// draw clear of the obstacles. Returns the pose and whether it is clear of the
+    /// obstacles (the same for any `placed`, since the draws are).
     fn group_pose(
         &self,
         boxes: &[(DVec2, DVec2)],
+        placed: Option<&Placed>,
         id: u64,
-        min: DVec2,
-        max: DVec2,
+        [min, max]: [DVec2; 2],
         heading: Option<f64>,
         radius: f64,
     ) -> (Pose, bool) {
@@ -211,66 +323,124 @@ impl Scenario {
             let y = min.y + rng.random::<f64>() * size.y;
             DVec2::new(x, y)
         };
+        let bounds = self.config.bounds;
+        let walls = bounds.boundary == Boundary::Walls;
+        let inside = |p: DVec2| {
+            let r = DVec2::splat(radius);
+            p.cmpge(bounds.min + r).all() && p.cmple(bounds.max - r).all()
+        };
+        let obstacles = !self.config.bodies.obstacles.is_empty();
+        let off_obstacles = |p: DVec2| !obstacles || self.obstacle_at(boxes, p, radius).is_none();
+        let apart = |p: DVec2| placed.is_none_or(|b| (!walls || inside(p)) && b.clear(p, radius));
         let mut position = draw(&mut rng);
         let theta = rng.random::<f64>() * std::f64::consts::TAU;
-        let mut clear = self.config.bodies.obstacles.is_empty()
-            || self.obstacle_at(boxes, position, radius).is_none();
+        let mut first_off = off_obstacles(position).then_some(position);
+        let mut ok = first_off.is_some() && apart(position);
         let mut draws = 1;
-        while !clear && draws < MAX_PLACEMENT_DRAWS {
+        while !ok && draws < MAX_PLACEMENT_DRAWS {
             position = draw(&mut rng);
-            clear = self.obstacle_at(boxes, position, radius).is_none();
+            if off_obstacles(position) {
+                first_off.get_or_insert(position);
+                ok = apart(position);
+            }
             draws += 1;
+        }
+        if !ok && let Some(p) = first_off {
+            position = p;
         }
         let pose = Pose {
             position,
             heading: heading.unwrap_or(theta),
         };
-        (pose, clear)
+        (pose, first_off.is_some())
     }
 
-    /// Refuses single poses whose body touches an obstacle, and groups in which a vehicle
-    /// finds no clear spot.
+    /// Refuses single poses whose body touches an obstacle, groups in which a vehicle finds
+    /// no spot clear of the obstacles, and, with contacts, single vehicles whose bodies
+    /// overlap and groups too dense to start apart.
     fn check_placement(&self, ck: &Checker<'_>) -> Result<(), ScenarioError> {
+        if self.starts_apart() {
+            self.check_apart(ck)?;
+        }
         if self.config.bodies.obstacles.is_empty() {
             return Ok(());
         }
-        let boxes = self.obstacle_boxes();
-        let mut id = 0u64;
-        for (i, entry) in self.entries.iter().enumerate() {
-            let radius = self.body_radius(entry.body);
-            match entry.placement {
-                Placement::Single(pose) => {
-                    if let Some(k) = self.obstacle_at(&boxes, pose.position, radius) {
-                        return Err(ck.err(
-                            format!("vehicles[{i}].pose"),
-                            format!("the vehicle's body would start inside obstacle {k} (obstacles[{k}])"),
-                        ));
-                    }
-                    id += 1;
-                }
-                Placement::Group {
-                    count,
-                    min,
-                    max,
-                    heading,
-                } => {
-                    for n in 0..count {
-                        if !self.group_pose(&boxes, id, min, max, heading, radius).1 {
-                            return Err(ck.err(
-                                format!("vehicles[{i}]"),
-                                format!(
-                                    "vehicle {n} of the group (id {id}) found no spot clear of the obstacles in {MAX_PLACEMENT_DRAWS} draws; give the group more room"
-                                ),
-                            ));
+        match self.place(false, true).1 {
+            None => Ok(()),
+            Some(Misplaced::InObstacle { entry, obstacle }) => Err(ck.err(
+                format!("vehicles[{entry}].pose"),
+                format!(
+                    "the vehicle's body would start inside obstacle {obstacle} (obstacles[{obstacle}])"
+                ),
+            )),
+            Some(Misplaced::NoRoom { entry, member, id }) => Err(ck.err(
+                format!("vehicles[{entry}]"),
+                format!(
+                    "vehicle {member} of the group (id {id}) found no spot clear of the obstacles in {MAX_PLACEMENT_DRAWS} draws; give the group more room"
+                ),
+            )),
+        }
+    }
+
+    /// With contacts that start bodies apart: no two single vehicles' bodies overlap, and no
+    /// group's bodies would cover more than [`MAX_START_AREA_FRACTION`] of its region
+    /// (widened by a diameter, so a group of one fits anywhere).
+    fn check_apart(&self, ck: &Checker<'_>) -> Result<(), ScenarioError> {
+        const HINT: &str =
+            "with contacts on, bodies start apart unless contacts.overlapping_start is true";
+        let singles = |e: &Entry| matches!(e.placement, Placement::Single(_));
+        if let Some(mut placed) = self.placed_set(singles) {
+            let mut id = 0u32;
+            for (entry, e) in self.entries.iter().enumerate() {
+                let r = self.body_radius(e.body);
+                match e.placement {
+                    Placement::Single(pose) => {
+                        if r > 0.0 {
+                            if let Some(other) = placed.overlapped(pose.position, r) {
+                                return Err(ck.err(
+                                    format!("vehicles[{entry}].pose"),
+                                    format!(
+                                        "the vehicle's body would start overlapping that of vehicle {other} ({HINT})"
+                                    ),
+                                ));
+                            }
+                            placed.insert(pose.position, r, id);
                         }
                         id += 1;
                     }
+                    Placement::Group { count, .. } => id += count as u32,
+                }
+            }
+        }
+        for (entry, e) in self.entries.iter().enumerate() {
+            let r = self.body_radius(e.body);
+            if let Placement::Group {
+                count, min, max, ..
+            } = e.placement
+                && count > 1
+                && r > 0.0
+            {
+                let room = (max - min + DVec2::splat(2.0 * r)).element_product();
+                let fraction = count as f64 * std::f64::consts::PI * r * r / room;
+                if fraction > MAX_START_AREA_FRACTION {
+                    return Err(ck.err(
+                        format!("vehicles[{entry}]"),
+                        format!(
+                            "the group's {count} bodies would cover {fraction:.3} of its region, more than the {MAX_START_AREA_FRACTION} that random placement can keep apart; give the group more room ({HINT})"
+                        ),
+                    ));
                 }
             }
         }
         Ok(())
     }
 }
+
+/// The largest share of its region a group's bodies may cover when contacts start them
+/// apart. Random sequential placement jams near 0.547; filling a torus to 0.4, the last
+/// hundredth of the vehicles found a clear spot in 32 draws on average (20,000 discs), so
+/// the chance that one of them needs more than [`MAX_PLACEMENT_DRAWS`] is about e^−31.
+pub const MAX_START_AREA_FRACTION: f64 = 0.4;
 
 /// The random stream of agent `id` under `seed`.
 pub fn agent_rng(seed: u64, id: u64) -> Pcg64Mcg {
@@ -810,6 +980,12 @@ fn placement(
                     let rmax = ck.point(&format!("{at}.region.max"), r.max)?;
                     if !(rmin.x <= rmax.x && rmin.y <= rmax.y) {
                         return Err(ck.err(format!("{at}.region"), "max must not be less than min"));
+                    }
+                    if !(rmax - rmin).is_finite() {
+                        return Err(ck.err(
+                            format!("{at}.region"),
+                            "is too large: its width or height is not a finite number",
+                        ));
                     }
                     (rmin, rmax)
                 }

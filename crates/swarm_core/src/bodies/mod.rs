@@ -213,7 +213,7 @@ pub struct BodyModel<F: Real> {
 impl<F: Real> BodyModel<F> {
     pub(crate) fn new(settings: &BodySettings, kinds: &VehicleKinds, bounds: &WorldBounds) -> Self {
         let f = F::from_f64;
-        let radius: Vec<F> = kinds.0.iter().map(|k| f(0.5 * k.body_diameter)).collect();
+        let radius: Vec<F> = kinds.0.iter().map(|k| f(k.body_radius())).collect();
         // Everything a vehicle's disc or rays can reach from its centre.
         let margin = kinds
             .0
@@ -224,7 +224,7 @@ impl<F: Real> BodyModel<F> {
                     .iter()
                     .filter_map(|s| s.proximity.map(|p| s.position.length() + p.range))
                     .fold(0.0f64, f64::max);
-                (0.5 * k.body_diameter).max(reach)
+                k.body_radius().max(reach)
             })
             .fold(0.0f64, f64::max)
             * 1.001
