@@ -580,6 +580,15 @@ type VehicleBodies<'w, 's, F> = Query<
     With<HeadingTrig<F>>,
 >;
 
+/// The tables of `query`, column slices at a time.
+fn tables<'a, F: Real>(
+    query: &'a VehicleBodies<'_, '_, F>,
+) -> impl Iterator<Item = (&'a [AgentId], &'a [KindIndex], &'a [Position<F>])> {
+    query
+        .contiguous_iter()
+        .expect("vehicle components live in tables")
+}
+
 type MovableBodies<'w, 's, F> = Query<
     'w,
     's,
@@ -591,18 +600,65 @@ type MovableBodies<'w, 's, F> = Query<
     With<HeadingTrig<F>>,
 >;
 
-/// The centre, radius and id of every vehicle of `bodies` (a query's items) into `out`.
+/// Copies every vehicle's centre, radius and id out of the query's tables into `out`, in
+/// the query's order, table by table; a large table in parts of [`rounds::PART`] on the
+/// compute task pool when `parallel`. Each part copies its own rows, so the split changes
+/// nothing.
 fn gather<'a, F: Real>(
     model: &BodyModel<F>,
-    bodies: impl Iterator<Item = (&'a AgentId, &'a KindIndex, &'a Position<F>)>,
+    tables: impl Iterator<Item = (&'a [AgentId], &'a [KindIndex], &'a [Position<F>])>,
+    parallel: bool,
     out: &mut Bodies<F>,
 ) {
     out.clear();
-    for (id, kind, p) in bodies {
-        out.x.push(p.x);
-        out.y.push(p.y);
-        out.radius.push(model.radius[usize::from(kind.0)]);
-        out.id.push(id.0);
+    for (ids, kinds, pos) in tables {
+        let (start, rows) = (out.x.len(), ids.len());
+        let end = start + rows;
+        out.x.resize(end, F::ZERO);
+        out.y.resize(end, F::ZERO);
+        out.radius.resize(end, F::ZERO);
+        out.id.resize(end, 0);
+        let copy =
+            |ids: &[AgentId],
+             kinds: &[KindIndex],
+             pos: &[Position<F>],
+             (x, y, radius, id): (&mut [F], &mut [F], &mut [F], &mut [u32])| {
+                for k in 0..ids.len() {
+                    x[k] = pos[k].x;
+                    y[k] = pos[k].y;
+                    radius[k] = model.radius[usize::from(kinds[k].0)];
+                    id[k] = ids[k].0;
+                }
+            };
+        let Bodies { x, y, radius, id } = out;
+        let cols = (
+            &mut x[start..end],
+            &mut y[start..end],
+            &mut radius[start..end],
+            &mut id[start..end],
+        );
+        if !parallel || rows <= rounds::PART {
+            copy(ids, kinds, pos, cols);
+            continue;
+        }
+        let part = rounds::PART;
+        let (x, y, radius, id) = cols;
+        let parts = x
+            .chunks_mut(part)
+            .zip(y.chunks_mut(part))
+            .zip(radius.chunks_mut(part))
+            .zip(id.chunks_mut(part))
+            .zip(
+                ids.chunks(part)
+                    .zip(kinds.chunks(part))
+                    .zip(pos.chunks(part)),
+            );
+        let copy = &copy;
+        bevy_tasks::ComputeTaskPool::get().scope(|scope| {
+            for ((((x, y), radius), id), ((ids, kinds), pos)) in parts {
+                scope.spawn(async move { copy(ids, kinds, pos, (x, y, radius, id)) });
+            }
+        });
     }
 }
 
@@ -614,8 +670,8 @@ pub(crate) fn index_bodies<F: Real>(
     mut scratch: ResMut<BodyScratch<F>>,
     query: VehicleBodies<F>,
 ) {
-    gather(&model, query.iter(), &mut scratch.bodies);
-    let parallel = par.enabled_for(scratch.bodies.x.len() / 4, true);
+    let parallel = par.enabled_for(query.iter().len() / 4, true);
+    gather(&model, tables(&query), parallel, &mut scratch.bodies);
     let world = IndexWorld {
         cell: model.sense_cell,
         ..model.world
@@ -654,9 +710,14 @@ pub(crate) fn resolve_contacts<F: Real>(
     mut query: MovableBodies<F>,
 ) {
     let scratch = &mut *scratch;
-    gather(&model, query.iter(), &mut scratch.bodies);
+    let parallel = par.enabled_for(query.iter().len() / 4, true);
+    gather(
+        &model,
+        tables(&query.as_readonly()),
+        parallel,
+        &mut scratch.bodies,
+    );
     let n = scratch.bodies.x.len();
-    let parallel = par.enabled_for(n / 4, true);
     let mut pairs = 0u64;
     let mut first_touches = None;
     counts.examined = 0;
@@ -674,20 +735,23 @@ pub(crate) fn resolve_contacts<F: Real>(
         first_touches = (contacts.iterations > 0).then_some(totals.first_touches);
         counts.examined = totals.examined;
         counts.touching = totals.touching;
-        // Back into the order of the query.
-        for g in 0..n {
-            let s = scratch.slot[g] as usize;
-            scratch.bodies.x[g] = scratch.x[s];
-            scratch.bodies.y[g] = scratch.y[s];
-        }
     }
-    // Obstacles, walls and the torus, vehicle by vehicle.
+    // Obstacles, walls and the torus, vehicle by vehicle, in the order of the query: from
+    // where the rounds left each body (in the index's order) or, without them, where it is.
     let bodies = &scratch.bodies;
+    let after_rounds = model.contacts.is_some();
+    let (slot, x, y) = (&scratch.slot, &scratch.x, &scratch.y);
     let mut held = vec![([F::ZERO; 2], false); n];
     let torus = model.world.torus;
     let (lo, size) = (model.world.min, model.world.size);
     fill(parallel, &mut held, rounds::PART, |g, out| {
-        let (mut p, touched) = model.hold([bodies.x[g], bodies.y[g]], bodies.radius[g]);
+        let at = if after_rounds {
+            let s = slot[g] as usize;
+            [x[s], y[s]]
+        } else {
+            [bodies.x[g], bodies.y[g]]
+        };
+        let (mut p, touched) = model.hold(at, bodies.radius[g]);
         if torus {
             for k in 0..2 {
                 p[k] = wrap_coordinate(p[k], lo[k], lo[k] + size[k]);
