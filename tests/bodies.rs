@@ -264,20 +264,95 @@ fn vehicles_that_find_no_room_start_overlapping_clear_of_the_obstacles() {
           contacts: (iterations: 4))"
     );
     let s = scenario_from_text("shared.ron", &text);
-    let poses: Vec<Pose> = s.initial_state().agents.iter().map(|a| a.pose).collect();
+    let (state, report) = s.initial_state_with_report();
+    let poses: Vec<Pose> = state.agents.iter().map(|a| a.pose).collect();
     assert_eq!(poses.len(), 1200);
     let first = largest_overlap(&poses[..600], 0.05, Some(4.0));
     let all = largest_overlap(&poses, 0.05, Some(4.0));
     let start = Simulation::new(s.config.clone(), s.initial_state()).overlaps();
-    eprintln!("first group {first:e}, both {all:e}, {start:?}");
+    // The vehicles that overlap one placed before them (a lower id), every pair tried.
+    let image = |d: f64| d - 4.0 * (d / 4.0).round();
+    let crowded = (0..poses.len())
+        .filter(|&i| {
+            let p = poses[i].position;
+            poses[..i].iter().any(|q| {
+                let d = DVec2::new(image(p.x - q.position.x), image(p.y - q.position.y));
+                d.length() < 0.1
+            })
+        })
+        .count() as u64;
+    eprintln!(
+        "first group {first:e}, both {all:e}, {start:?}, {crowded} crowded, report {report:?}"
+    );
     assert_eq!(first, 0.0);
     assert!(all > 0.0, "the second group found room for every vehicle");
     assert_eq!((start.obstacles, start.centres_inside), (0.0, 0));
+    assert_eq!(report.overlapping, crowded);
+    // `swarm run` says how many start overlapping.
+    let dir = TempDir::new("bodies-crowded");
+    let run = |name: &str, text: &str| {
+        let path = dir.write(&format!("{name}.ron"), text);
+        let out = swarm([
+            "run".as_ref(),
+            path.as_os_str(),
+            "--out".as_ref(),
+            dir.join(name).as_os_str(),
+        ]);
+        assert_eq!(out.status.code(), Some(0), "{}", stderr(&out));
+        stderr(&out)
+    };
+    let want = format!(
+        "warning: {crowded} vehicles found no spot clear of the others in 1000 draws and start overlapping"
+    );
+    let said = run("shared", &text);
+    assert!(said.contains(&want), "{said}");
+    // One group alone finds room for every vehicle, and nothing is said.
+    let said = run("alone", &text.replace(&format!("{group}, {group}"), group));
+    assert!(!said.contains("warning"), "{said}");
 }
 
 /// One step of still vehicles packed at twice the area fraction of `crowd_1m.ron`, where
 /// deep overlaps push bodies past their neighbours' cells within the rounds: the engine's
 /// contact rounds equal the rule applied over every pair, on a torus and in an open world.
+/// The seed draws the groups' placement, so `with_seed` checks it again: a seed under which a
+/// group vehicle finds no spot clear of the obstacles is refused, as `seed:` is in the file.
+#[test]
+fn a_seed_that_leaves_no_room_is_refused_by_with_seed() {
+    let path = std::path::Path::new("narrow.ron");
+    let load = |seed: u64, edge: f64| {
+        let text = format!(
+            "(steps: 5, seed: {seed}, obstacles: [Box(min: (x: -1.0, y: -1.0), max: (x: {edge}, y: 3.0))], \
+             vehicles: [(kind: \"2a\", count: 1, region: (min: (x: 0.0, y: 0.0), max: (x: 1.0, y: 1.0)))])"
+        );
+        let raw = swarm_scenario::parse_scenario(path, text.as_bytes()).unwrap();
+        swarm_scenario::validate(path, raw, swarm_scenario::Limits::default())
+    };
+    let r = load(0, -0.5).unwrap().config.kinds.0[0].body_radius();
+    // Room only in a strip 0.0015 wide at the region's right edge: a draw lands there with
+    // probability 0.0015, so 1000 draws miss it about one seed in five.
+    let edge = 1.0 - 0.0015 - r;
+    let ok = (0..100).find(|&seed| load(seed, edge).is_ok()).unwrap();
+    let s = load(ok, edge).unwrap();
+    let bad = (0..1000)
+        .find(|&seed| s.with_seed(path, seed).is_err())
+        .expect("some seed misses the strip");
+    let err = s.with_seed(path, bad).unwrap_err().to_string();
+    let want = format!(
+        "narrow.ron: vehicles[0]: vehicle 0 of the group (id 0) found no spot clear of the obstacles in 1000 draws under seed {bad}"
+    );
+    assert!(err.starts_with(&want), "{err}");
+    assert_eq!(load(bad, edge).unwrap_err().to_string(), err);
+    // A seed that finds room places the vehicle clear of the box, as a fresh load does.
+    let good = (0..1000)
+        .filter(|&seed| seed != ok)
+        .find_map(|seed| s.with_seed(path, seed).ok())
+        .unwrap();
+    let x = good.initial_state().agents[0].pose.position.x;
+    assert!(x >= edge + r && x <= 1.0, "{x}");
+    let fresh = load(good.seed(), edge).unwrap();
+    assert_eq!(fresh.initial_state(), good.initial_state());
+}
+
 #[test]
 fn contact_rounds_find_every_overlapping_pair() {
     let (side, r, rounds) = (2.0, 0.05, 12);
@@ -450,6 +525,11 @@ fn bad_obstacles_and_placements_exit_2_naming_line_column_and_field() {
             "kinds: [(name: \"far\", sensors: [(position: (x: 0.05, y: 0.0), gain: 1.0, modality: Proximity(range: 5.0))], wiring: [[1.0, 1.0]])], vehicles: [(kind: \"far\", pose: (x: 1.0, y: 1.0, theta: 0.0))]",
             "kinds[0].sensors[0].modality.range: 5 is more than the world's larger side, 2",
             "range: |5.0",
+        ),
+        (
+            "contacts: (iterations: 4, overlapping_start: 1)",
+            "Expected boolean (at field `contacts.overlapping_start`)",
+            "overlapping_start: |1",
         ),
         (
             "kinds: [(name: \"aimed\", sensors: [(position: (x: 0.05, y: 0.0), gain: 1.0, direction: 0.5)], wiring: [[1.0, 1.0]])], vehicles: [(kind: \"aimed\", pose: (x: 1.0, y: 1.0, theta: 0.0))]",

@@ -114,6 +114,19 @@ fn components_go_to_a_group_or_to_chosen_ids() {
     let mut sim = Simulation::new(s.config.clone(), s.initial_state());
     let second = s.entry_ids(1).unwrap();
     assert_eq!(second, 30..60);
+    // Each entry's ids and body, and every agent's body, as placing them gives them.
+    let placed: Vec<_> = s.initial_state().agents.iter().map(|a| a.body).collect();
+    assert_eq!(s.agent_bodies().collect::<Vec<_>>(), placed);
+    let entries: Vec<_> = s.entry_agents().collect();
+    assert_eq!(entries.len(), 2);
+    for (e, (ids, body)) in entries.into_iter().enumerate() {
+        assert_eq!(Some(ids.clone()), s.entry_ids(e));
+        assert!(
+            ids.clone().all(|id| placed[id as usize] == body),
+            "entry {e}"
+        );
+    }
+    assert_ne!(placed[0], placed[30], "the test needs entries of two kinds");
     assert_eq!(sim.insert(second.map(AgentId), Tag(1)), 30);
     assert_eq!(
         sim.insert([AgentId(3), AgentId(4), AgentId(999)], Tag(2)),

@@ -1,6 +1,8 @@
 //! Driving vehicles from outside: `controller: External`, `Simulation::set_drives`,
 //! `set_poses` and `columns`, the engine half of the Python package.
 
+use std::path::Path;
+
 use glam::DVec2;
 use swarm_core::{AgentBody, AgentId, Controller, DriveError, KindIndex, Pose, Simulation};
 
@@ -115,10 +117,11 @@ fn set_poses_equals_spawning_there() {
     let s = load_scenario("swarm_1k");
     let mut moved = Simulation::new(s.config.clone(), s.initial_state());
     moved.run(7);
-    let target = s.with_seed(99).initial_state();
+    let reseeded = s.with_seed(Path::new("swarm_1k.ron"), 99).unwrap();
+    let target = reseeded.initial_state();
     let poses: Vec<(AgentId, Pose)> = target.agents.iter().map(|a| (a.id, a.pose)).collect();
     assert_eq!(moved.set_poses(&poses), 1000);
-    let mut fresh = Simulation::new(s.with_seed(99).config.clone(), target);
+    let mut fresh = Simulation::new(reseeded.config.clone(), target);
     assert_eq!(moved.poses(), fresh.poses());
     // From the same poses the next steps agree too (the heading's sine and cosine are those
     // a spawn computes), though the clocks differ: the field is static.
@@ -132,7 +135,7 @@ fn with_seed_is_the_seed_override() {
     let s = load_scenario("swarm_1k");
     let text = std::fs::read_to_string(crate::util::scenario("swarm_1k.ron")).unwrap();
     let other = scenario_from_text("swarm_1k.ron", &text.replace("seed: 7", "seed: 12345"));
-    let derived = s.with_seed(12345);
+    let derived = s.with_seed(Path::new("swarm_1k.ron"), 12345).unwrap();
     assert_eq!(derived.config, other.config);
     assert_eq!(derived.initial_state(), other.initial_state());
 }

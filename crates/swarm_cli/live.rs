@@ -128,10 +128,9 @@ fn state_frame(
 }
 
 /// Each agent's kind index as a state frame carries it.
-fn kind_bytes(agents: &[AgentState]) -> Vec<u8> {
-    agents
-        .iter()
-        .map(|a| match a.body {
+fn kind_bytes(bodies: impl Iterator<Item = AgentBody>) -> Vec<u8> {
+    bodies
+        .map(|body| match body {
             AgentBody::Vehicle(k) => k.0.min(254) as u8,
             AgentBody::Gradient(_) => 255,
         })
@@ -155,16 +154,14 @@ fn describe(scenario: &Scenario, mode: &str) -> serde_json::Value {
             serde_json::json!({"x": s.position.x, "y": s.position.y, "amplitude": s.amplitude, "sigma": sigma})
         })
         .collect();
-    let agents = scenario.initial_state().agents;
     let groups: Vec<_> = scenario
         .raw
         .vehicles
         .iter()
-        .enumerate()
-        .map(|(g, v)| {
-            let ids = scenario.entry_ids(g).unwrap_or(0..0);
-            let colour = match agents.get(ids.start as usize).map(|a| a.body) {
-                Some(AgentBody::Vehicle(k)) => swarm_render::kind_color(usize::from(k.0)).0,
+        .zip(scenario.entry_agents())
+        .map(|(v, (ids, body))| {
+            let colour = match body {
+                AgentBody::Vehicle(k) => swarm_render::kind_color(usize::from(k.0)).0,
                 _ => [0, 0, 0],
             };
             serde_json::json!({"kind": v.kind, "gain": v.gain, "first": ids.start, "count": ids.len(), "colour": colour})
@@ -261,7 +258,7 @@ impl Live {
     pub fn new(path: &Path, scenario: Scenario, limits: Limits) -> Result<Self, String> {
         let sim = Simulation::try_new(scenario.config.clone(), scenario.initial_state())
             .map_err(|e| e.to_string())?;
-        let kinds = kind_bytes(&scenario.initial_state().agents);
+        let kinds = kind_bytes(scenario.agent_bodies());
         Ok(Live {
             path: path.to_path_buf(),
             limits,
@@ -398,16 +395,15 @@ impl Live {
         let scenario = swarm_scenario::validate(&self.path, raw.clone(), self.limits)
             .map_err(|e| e.to_string())?;
         let now = self.sim.snapshot();
-        let fresh = scenario.initial_state();
         let agents: Vec<AgentState> = now
             .agents
             .iter()
-            .zip(&fresh.agents)
-            .map(|(a, f)| AgentState { body: f.body, ..*a })
+            .zip(scenario.agent_bodies())
+            .map(|(a, body)| AgentState { body, ..*a })
             .collect();
         let state = SimState { agents, ..now };
         let sim = Simulation::try_new(scenario.config.clone(), state).map_err(|e| e.to_string())?;
-        self.kinds = kind_bytes(&fresh.agents);
+        self.kinds = kind_bytes(scenario.agent_bodies());
         self.raw = raw;
         self.scenario = scenario;
         self.sim = sim;
@@ -421,8 +417,8 @@ impl Live {
         let poses = self.sim.poses();
         let mut raw = self.raw.clone();
         let mut vehicles = Vec::with_capacity(poses.len());
-        for (g, entry) in self.raw.vehicles.iter().enumerate() {
-            for id in self.scenario.entry_ids(g).unwrap_or(0..0) {
+        for (entry, (ids, _)) in self.raw.vehicles.iter().zip(self.scenario.entry_agents()) {
+            for id in ids {
                 let p = poses[id as usize];
                 vehicles.push(RawVehicles {
                     kind: entry.kind.clone(),
@@ -516,7 +512,7 @@ impl Replay {
         let manifest = run.manifest()?;
         let (_, scenario) = swarm_scenario::load(&run.scenario_path(), &[], limits)?;
         let n = usize::try_from(manifest.agents)?;
-        let bodies = scenario.initial_state().agents;
+        let bodies: Vec<AgentBody> = scenario.agent_bodies().collect();
         let (mut steps, mut poses, mut ids) = (Vec::new(), Vec::<Vec<[f32; 3]>>::new(), Vec::new());
         swarm_study::read_trajectory(&run, n, |row| {
             if steps.last() != Some(&row.step) {
@@ -539,11 +535,7 @@ impl Replay {
             "{} has no records to replay",
             dir.display()
         );
-        let kinds = kind_bytes(
-            &ids.iter()
-                .filter_map(|&i| bodies.get(i).copied())
-                .collect::<Vec<_>>(),
-        );
+        let kinds = kind_bytes(ids.iter().filter_map(|&i| bodies.get(i).copied()));
         Ok(Replay {
             scenario,
             kinds,

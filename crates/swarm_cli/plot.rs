@@ -46,7 +46,6 @@ pub fn plot(
         crate::guard::check_file_output("-o", out, force, &protected)?;
     }
     let (_, scenario) = load_scenario(&scenario_path, &[], swarm_scenario::DEFAULT_MAX_VEHICLES)?;
-    let state = scenario.initial_state();
     let n_kinds = scenario.config.kinds.0.len();
     let mut kind_names: Vec<String> = scenario
         .config
@@ -56,13 +55,12 @@ pub fn plot(
         .map(|k| k.name.clone())
         .collect();
     kind_names.push("gradient".to_string());
-    let paths = read_paths(&run, state.agents.len())?;
-    let paths: Vec<(usize, Vec<(u64, DVec2)>)> = state
-        .agents
-        .iter()
+    let paths = read_paths(&run, scenario.n_agents as usize)?;
+    let paths: Vec<(usize, Vec<(u64, DVec2)>)> = scenario
+        .agent_bodies()
         .zip(paths)
-        .map(|(agent, path)| {
-            let kind = match agent.body {
+        .map(|(body, path)| {
+            let kind = match body {
                 AgentBody::Vehicle(k) => usize::from(k.0),
                 AgentBody::Gradient(_) => n_kinds,
             };

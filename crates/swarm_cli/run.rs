@@ -522,14 +522,8 @@ impl<'a> Running<'a> {
     fn start(job: &Job<'a>, resume: Option<Checkpoint>, manifest: &Manifest) -> Result<Self> {
         let (plan, scenario) = (job.plan, job.scenario);
         let threads = manifest.settings.threads;
-        let initial = scenario.initial_state();
         let drawn = plan.frames.is_some();
-        let bodies: Vec<_> = initial
-            .agents
-            .iter()
-            .filter(|_| drawn)
-            .map(|a| a.body)
-            .collect();
+        let bodies: Vec<_> = scenario.agent_bodies().filter(|_| drawn).collect();
         let trajectory_path = plan.out_dir.join(plan.trajectory_format.file_name());
         let mut poses = Vec::new();
         let mut contacts = scenario
@@ -538,6 +532,12 @@ impl<'a> Running<'a> {
             .then(ContactTotals::default);
         let (sim, trajectory, frames, simulate_seconds) = match resume {
             None => {
+                let (initial, report) = scenario.initial_state_with_report();
+                if let Some(warning) = report.warning()
+                    && job.verbosity != Verbosity::Quiet
+                {
+                    eprintln!("warning: {warning}");
+                }
                 let mut sim = Simulation::new(scenario.config.clone(), initial);
                 let mut trajectory = TrajectoryWriter::create(
                     &trajectory_path,
@@ -564,13 +564,18 @@ impl<'a> Running<'a> {
                 (sim, trajectory, frames, 0.0)
             }
             Some(ck) => {
-                let start: Vec<_> = initial
-                    .agents
-                    .iter()
-                    .filter(|_| drawn)
-                    .map(|a| a.pose)
-                    .collect();
-                drop(initial);
+                // The frames' start (for trails) is the initial state's; it is placed only
+                // when drawn.
+                let start: Vec<_> = if drawn {
+                    scenario
+                        .initial_state()
+                        .agents
+                        .iter()
+                        .map(|a| a.pose)
+                        .collect()
+                } else {
+                    Vec::new()
+                };
                 if contacts.is_some() != ck.contacts.is_some() {
                     bail!("the checkpoint's contact counts do not match its scenario");
                 }

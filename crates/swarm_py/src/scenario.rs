@@ -77,12 +77,16 @@ impl Scenario {
         Ok(Scenario { inner, name })
     }
 
-    /// The same scenario under another seed, as `--set seed=…` gives.
-    fn with_seed(&self, seed: u64) -> Scenario {
-        Scenario {
-            inner: self.inner.with_seed(seed),
+    /// The same scenario under another seed, as `--set seed=…` gives; an error when, with
+    /// obstacles, a group vehicle finds no spot clear of them under that seed.
+    fn with_seed(&self, seed: u64) -> PyResult<Scenario> {
+        let inner = (self.inner)
+            .with_seed(std::path::Path::new(&self.name), seed)
+            .map_err(|e| bad(message(&e)))?;
+        Ok(Scenario {
+            inner,
             name: self.name.clone(),
-        }
+        })
     }
 
     /// The scenario as RON text, overrides applied: running it reproduces this scenario.
@@ -144,8 +148,7 @@ impl Scenario {
     /// Whether any vehicle takes its drives from `set_drive` (`controller: External`).
     #[getter]
     fn external(&self) -> bool {
-        let state = self.inner.initial_state();
-        state.agents.iter().any(|a| match a.body {
+        self.inner.agent_bodies().any(|body| match body {
             AgentBody::Vehicle(k) => {
                 self.inner.config.kinds.0[usize::from(k.0)].controller
                     == swarm_core::Controller::External

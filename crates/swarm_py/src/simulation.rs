@@ -27,6 +27,8 @@ pub struct Simulation {
     sim: swarm_core::Simulation,
     n_sensors: usize,
     precision: Precision,
+    /// What placement found: group vehicles that found no spot clear of the others.
+    placement: swarm_scenario::PlacementReport,
 }
 
 #[pymethods]
@@ -39,17 +41,34 @@ impl Simulation {
     fn new(py: Python<'_>, scenario: &Scenario, threads: Option<usize>) -> PyResult<Self> {
         compute_pool(threads)?;
         let inner = &scenario.inner;
-        let sim = py.detach(|| {
-            let mut sim =
-                swarm_core::Simulation::try_new(inner.config.clone(), inner.initial_state())?;
+        let built = py.detach(|| {
+            let (state, report) = inner.initial_state_with_report();
+            let mut sim = swarm_core::Simulation::try_new(inner.config.clone(), state)?;
             sim.keep_signals();
-            Ok::<_, swarm_core::SimBuildError>(sim)
+            Ok::<_, swarm_core::SimBuildError>((sim, report))
         });
+        let (sim, report) = built.map_err(|e| bad(message(&e)))?;
         Ok(Simulation {
-            sim: sim.map_err(|e| bad(message(&e)))?,
+            sim,
             n_sensors: scenario.n_sensors(),
             precision: inner.config.precision,
+            placement: report,
         })
+    }
+
+    /// How many group vehicles found no spot clear of the bodies placed before them in
+    /// `MAX_PLACEMENT_DRAWS` draws and started overlapping, for the contacts to part (0
+    /// unless contacts start bodies apart); constructing the simulation warns of them.
+    #[getter]
+    fn overlapping_start(&self) -> u64 {
+        self.placement.overlapping
+    }
+
+    /// The warning of `overlapping_start`, worded as `swarm run` words it; `None` when every
+    /// vehicle found room.
+    #[getter]
+    fn start_warning(&self) -> Option<String> {
+        self.placement.warning()
     }
 
     /// Runs `n` updates, with the GIL released.

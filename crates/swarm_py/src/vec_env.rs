@@ -7,7 +7,7 @@ use numpy::{PyArray1, PyArrayMethods, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 use rayon::prelude::*;
-use swarm_core::{AgentId, N_MOTORS, Parallelism, Pose};
+use swarm_core::{AgentBody, AgentId, N_MOTORS, Parallelism, Pose};
 
 use crate::scenario::Scenario;
 use crate::{bad, message};
@@ -45,7 +45,7 @@ impl Weights {
                 Some(i) => w[i] = value,
                 None if name == "contacts" => {
                     return Err(bad(
-                        "reward term \"contacts\": vehicles have no bodies yet, so nothing touches",
+                        "reward term \"contacts\" is not built in: the engine counts contacts per step, not per vehicle; a callable reward can score the poses in state()",
                     ));
                 }
                 None => {
@@ -78,8 +78,9 @@ fn episode_seed(seed: u64, env: u64, episode: u64) -> u64 {
 enum Backend {
     /// Every copy's vehicles in one simulation, copy `e`'s with ids `e·N` to `e·N + N − 1`,
     /// so that one tick steps all of them on every core. Chosen when copies cannot affect
-    /// each other and nothing depends on the clock: no vehicle carries a source (so none
-    /// senses another), no source moves or switches, and no kind delays its readings.
+    /// each other and nothing depends on the clock: no vehicle carries a source or has a
+    /// proximity sensor (so none senses another), contacts are off (so none touches
+    /// another), no source moves or switches, and no kind delays its readings.
     /// Sensor and motor noise is then drawn by each vehicle's id in the batch.
     Batched(Box<swarm_core::Simulation>),
     /// One simulation per copy, stepped side by side; each episode is a fresh simulation
@@ -87,14 +88,16 @@ enum Backend {
     PerCopy(Vec<swarm_core::Simulation>),
 }
 
-/// Whether the copies of `scenario` can share one simulation (see [`Backend::Batched`]).
+/// Whether the copies of `scenario` can share one simulation (see [`Backend::Batched`]):
+/// no vehicle senses or touches another (carried sources, proximity sensors, which read other
+/// bodies, and contacts would let copies in one world meet), and nothing depends on the
+/// clock (delays, moving or switching sources), since copies reset at different steps.
 fn batchable(scenario: &swarm_scenario::Scenario) -> bool {
     let config = &scenario.config;
-    config
-        .kinds
-        .0
-        .iter()
-        .all(|k| k.carries.is_none() && k.delay == 0)
+    config.bodies.contacts.is_none()
+        && config.kinds.0.iter().all(|k| {
+            k.carries.is_none() && k.delay == 0 && k.sensors.iter().all(|s| s.proximity.is_none())
+        })
         && config
             .sources
             .0
@@ -113,6 +116,8 @@ fn batchable(scenario: &swarm_scenario::Scenario) -> bool {
 #[pyclass(module = "swarm._swarm")]
 pub struct VecEnv {
     scenario: swarm_scenario::Scenario,
+    /// The scenario's name, for errors.
+    name: String,
     seed: u64,
     num_envs: usize,
     backend: Backend,
@@ -137,30 +142,31 @@ pub struct VecEnv {
 }
 
 impl VecEnv {
-    /// The scenario of copy `env`'s episode `episode`.
-    fn copy_scenario(&self, env: u64, episode: u64) -> swarm_scenario::Scenario {
-        self.scenario
-            .with_seed(episode_seed(self.seed, env, episode))
+    /// The scenario of copy `env`'s episode `episode`; an error when its seed leaves a
+    /// vehicle no spot clear of the obstacles.
+    fn copy_scenario(&self, env: u64, episode: u64) -> Result<swarm_scenario::Scenario, String> {
+        let seed = episode_seed(self.seed, env, episode);
+        (self.scenario)
+            .with_seed(std::path::Path::new(&self.name), seed)
+            .map_err(|e| format!("environment {env}, episode {episode}: {}", message(&e)))
     }
 
     /// A fresh simulation of one copy's episode.
-    fn build_copy(&self, env: u64, episode: u64) -> swarm_core::Simulation {
-        let scenario = self.copy_scenario(env, episode);
+    fn build_copy(&self, env: u64, episode: u64) -> Result<swarm_core::Simulation, String> {
+        let scenario = self.copy_scenario(env, episode)?;
         let mut sim =
             swarm_core::Simulation::new(scenario.config.clone(), scenario.initial_state());
         sim.set_parallelism(Parallelism::Serial);
-        sim
+        Ok(sim)
     }
 
     /// The first poses of copy `env`'s episode `episode`, with the copy's ids in the batch.
-    fn batch_poses(&self, env: u64, episode: u64) -> Vec<(AgentId, Pose)> {
+    fn batch_poses(&self, env: u64, episode: u64) -> Result<Vec<(AgentId, Pose)>, String> {
         let first = env as u32 * self.n_agents as u32;
-        self.copy_scenario(env, episode)
-            .initial_state()
-            .agents
-            .iter()
+        let scenario = self.copy_scenario(env, episode)?;
+        Ok((scenario.initial_state().agents.iter())
             .map(|a| (AgentId(first + a.id.0), a.pose))
-            .collect()
+            .collect())
     }
 
     /// Starts every copy's next episode, or with `restart` its episode 0 under `seed`.
@@ -180,18 +186,14 @@ impl VecEnv {
                     (0..e as u64)
                         .into_par_iter()
                         .map(|env| this.batch_poses(env, episode[env as usize]))
-                        .collect()
-                });
-                let bodies = this.scenario.initial_state().agents;
+                        .collect::<Result<_, String>>()
+                })?;
+                let bodies: Vec<AgentBody> = this.scenario.agent_bodies().collect();
                 let agents = poses
                     .into_iter()
                     .flatten()
                     .zip(bodies.iter().cycle())
-                    .map(|((id, pose), a)| swarm_core::AgentState {
-                        id,
-                        body: a.body,
-                        pose,
-                    })
+                    .map(|((id, pose), &body)| swarm_core::AgentState { id, body, pose })
                     .collect();
                 let state = swarm_core::SimState {
                     step: 0,
@@ -199,7 +201,10 @@ impl VecEnv {
                     agents,
                     delays: Vec::new(),
                 };
-                let config = this.scenario.with_seed(this.seed).config;
+                // The batch draws its noise under the environment's seed; the copies'
+                // placements were drawn above under their episodes' seeds.
+                let mut config = this.scenario.config.clone();
+                config.noise.seed = this.seed;
                 let mut sim =
                     swarm_core::Simulation::try_new(config, state).map_err(|e| message(&e))?;
                 sim.set_parallelism(Parallelism::Parallel);
@@ -209,8 +214,8 @@ impl VecEnv {
                     (0..e as u64)
                         .into_par_iter()
                         .map(|env| this.build_copy(env, episode[env as usize]))
-                        .collect()
-                })))
+                        .collect::<Result<_, String>>()
+                })?))
             }
         })?;
         self.backend = backend;
@@ -395,7 +400,7 @@ impl VecEnv {
             None => batchable(&scenario.inner),
             Some(true) if !batchable(&scenario.inner) => {
                 return Err(bad(
-                    "batched=True needs copies that cannot affect each other and a world that does not depend on the clock: no carried sources, no moving or switching sources, no delays",
+                    "batched=True needs copies that cannot affect each other and a world that does not depend on the clock: no carried sources, no proximity sensors, no contacts, no moving or switching sources, no delays",
                 ));
             }
             Some(b) => b,
@@ -408,6 +413,7 @@ impl VecEnv {
             .map_err(|e| bad(e.to_string()))?;
         let mut env = VecEnv {
             scenario: scenario.inner.clone(),
+            name: scenario.name.clone(),
             seed,
             num_envs,
             backend: Backend::PerCopy(Vec::new()),
@@ -472,35 +478,48 @@ impl VecEnv {
             .chunks_exact(N_MOTORS)
             .map(|a| [a[0], a[1]])
             .collect();
-        let resetting = std::mem::take(&mut self.done);
-        // Step, then put the copies being reset at their next episode's start. The
-        // backend is taken out meanwhile, so that the copies' starts are built by the same
-        // `&self` methods as at construction.
+        let resetting = self.done.clone();
+        // The starts of the copies being reset first, so that a seed that cannot be placed
+        // fails the step before anything moved; then the step, the others stepping and those
+        // put at their next episode's start. The backend is taken out meanwhile, so that the
+        // starts are built by the same `&self` methods as at construction.
         let mut backend = std::mem::replace(&mut self.backend, Backend::PerCopy(Vec::new()));
         let this = &*self;
         let stepped = py.detach(|| match &mut backend {
             Backend::Batched(sim) => {
+                let restarts: Vec<(AgentId, Pose)> = this
+                    .pool
+                    .install(|| {
+                        (0..e)
+                            .into_par_iter()
+                            .filter(|&env| resetting[env])
+                            .map(|env| this.batch_poses(env as u64, this.episode[env]))
+                            .collect::<Result<Vec<_>, String>>()
+                    })?
+                    .concat();
                 sim.set_drives(&drives).map_err(|e| e.to_string())?;
                 sim.tick();
-                let restarts: Vec<(AgentId, Pose)> = this.pool.install(|| {
-                    (0..e)
-                        .into_par_iter()
-                        .filter(|&env| resetting[env])
-                        .flat_map_iter(|env| this.batch_poses(env as u64, this.episode[env]))
-                        .collect()
-                });
                 if !restarts.is_empty() {
                     sim.set_poses(&restarts);
                 }
                 Ok::<(), String>(())
             }
             Backend::PerCopy(sims) => this.pool.install(|| {
+                let mut fresh: Vec<Option<swarm_core::Simulation>> = (0..e)
+                    .into_par_iter()
+                    .map(|env| {
+                        resetting[env]
+                            .then(|| this.build_copy(env as u64, this.episode[env]))
+                            .transpose()
+                    })
+                    .collect::<Result<_, String>>()?;
                 sims.par_iter_mut()
+                    .zip(fresh.par_iter_mut())
                     .zip(drives.par_chunks(this.n_agents.max(1)))
                     .enumerate()
-                    .try_for_each(|(env, (sim, drives))| {
-                        if resetting[env] {
-                            *sim = this.build_copy(env as u64, this.episode[env]);
+                    .try_for_each(|(env, ((sim, fresh), drives))| {
+                        if let Some(start) = fresh.take() {
+                            *sim = start;
                             return Ok(());
                         }
                         sim.set_drives(drives)

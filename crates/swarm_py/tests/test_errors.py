@@ -111,7 +111,7 @@ def test_bad_arrays_and_arguments():
         swarm.VecEnv(scenario, num_envs=0)
     with pytest.raises(swarm.SwarmError, match="unknown reward term"):
         swarm.VecEnv(scenario, num_envs=1, reward={"happiness": 1.0})
-    with pytest.raises(swarm.SwarmError, match="no bodies"):
+    with pytest.raises(swarm.SwarmError, match="contacts.*not built in"):
         swarm.VecEnv(scenario, num_envs=1, reward={"contacts": -1.0})
     with pytest.raises(swarm.SwarmError, match="max_steps"):
         swarm.VecEnv(scenario, num_envs=1, max_steps=0)
@@ -126,3 +126,47 @@ def test_bad_arrays_and_arguments():
     # Nothing above broke the environment.
     obs, *_ = env.step(np.zeros((3, 16, 2)))
     assert obs.shape == (3, 16, 2)
+
+
+def test_a_seed_that_leaves_no_room_is_refused(tmp_path):
+    # Room only in a strip 0.0015 wide at the region's right edge (bodies of diameter 0.1):
+    # 1000 draws miss it under about one seed in five.
+    file = tmp_path / "narrow.ron"
+    file.write_text(
+        "(steps: 5, seed: 0, obstacles: [Box(min: (x: -1.0, y: -1.0), max: (x: 0.9485, y: 3.0))],"
+        " vehicles: [(kind: \"2b\", count: 1, region: (min: (x: 0.0, y: 0.0), max: (x: 1.0, y: 1.0)))])"
+    )
+
+    def loads(seed):
+        try:
+            return swarm.load(file, set={"seed": seed})
+        except swarm.SwarmError:
+            return None
+
+    scenario = next(s for s in map(loads, range(100)) if s is not None)
+    bad = next(seed for seed in range(1000) if loads(seed) is None)
+    with pytest.raises(swarm.SwarmError, match=f"found no spot clear of the obstacles in 1000 draws under seed {bad};"):
+        scenario.with_seed(bad)
+    # A VecEnv whose copy would start inside the box says which copy and episode.
+    env_seed = next(s for s in range(1000) if loads(swarm.VecEnv.episode_seed(s, 0, 0)) is None)
+    inner = swarm.VecEnv.episode_seed(env_seed, 0, 0)
+    with pytest.raises(swarm.SwarmError, match=f"environment 0, episode 0: .*under seed {inner};"):
+        swarm.VecEnv(scenario, num_envs=1, seed=env_seed)
+    ok = next(s for s in range(1000) if loads(swarm.VecEnv.episode_seed(s, 0, 0)) is not None)
+    env = swarm.VecEnv(scenario, num_envs=1, seed=ok)
+    assert env.state()["x"][0, 0] >= 0.9985
+    # A copy whose next episode cannot be placed fails the step that would reset it, and
+    # the next step again, leaving the copy where it was.
+    seed = next(s for s in range(1000)
+                if loads(swarm.VecEnv.episode_seed(s, 0, 0)) is not None
+                and loads(swarm.VecEnv.episode_seed(s, 0, 1)) is None)
+    for batched in (True, False):
+        env = swarm.VecEnv(scenario, num_envs=1, seed=seed, max_steps=1, batched=batched)
+        drive = np.ones((1, 1, 2))
+        assert env.step(drive)[3].all()
+        before = env.state()
+        for _ in range(2):
+            with pytest.raises(swarm.SwarmError, match="environment 0, episode 1: .*under seed"):
+                env.step(drive)
+        after = env.state()
+        assert all(np.array_equal(before[k], after[k]) for k in before)

@@ -1,6 +1,8 @@
 """Stepping in Python gives the same bits as `swarm run` of the same scenario."""
 
 import os
+import re
+import warnings
 
 import numpy as np
 import pytest
@@ -193,3 +195,28 @@ def test_ctrl_c_stops_a_run_resumably(tmp_path, swarm_bin):
     manifest = json.loads((out / "run.json").read_text())
     assert manifest["status"] == "interrupted", manifest
     assert 0 < manifest["step"] < 200000
+
+
+def test_a_crowded_start_warns_as_the_command_line_does(tmp_path, swarm_bin):
+    # Two groups of 600 on the same 4 x 4 torus: the second runs out of room for some.
+    group = '(kind: "wanderer", count: 600, region: (min: (x: 0.0, y: 0.0), max: (x: 4.0, y: 4.0)))'
+    text = (
+        "(steps: 1, seed: 2, world: (min: (x: 0.0, y: 0.0), max: (x: 4.0, y: 4.0), boundary: Torus),"
+        ' kinds: [(name: "wanderer", sensors: [(position: (x: 0.05, y: 0.0), gain: 0.0)],'
+        " wiring: [[0.0, 0.0]], bias: [1.0, 1.0])],"
+        f" vehicles: [{group}, {group}], contacts: (iterations: 4))"
+    )
+    file = tmp_path / "shared.ron"
+    file.write_text(text)
+    code, _, err = cli(swarm_bin, "run", str(file), "--out", str(tmp_path / "cli"), "--no-frames")
+    assert code == 0, err
+    said = re.search(r"warning: (\d+) vehicles found no spot clear of the others in 1000 draws", err)
+    assert said, err
+    with pytest.warns(UserWarning, match=f"^{said.group(1)} vehicles found no spot clear"):
+        sim = swarm.Simulation(file)
+    assert sim.overlapping_start == int(said.group(1)) > 0
+    # One group alone finds room for every vehicle, and nothing is said.
+    file.write_text(text.replace(f"{group}, {group}", group))
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        assert swarm.Simulation(file).overlapping_start == 0

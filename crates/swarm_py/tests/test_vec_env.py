@@ -114,6 +114,32 @@ def test_scenarios_that_change_with_time_get_one_simulation_per_copy():
     assert obs.shape == obs2.shape == (3, env.n_agents, env.n_sensors)
 
 
+@pytest.mark.parametrize("contacts, proximity", [(True, True), (True, False), (False, True)])
+def test_copies_that_could_meet_get_one_simulation_per_copy(tmp_path, contacts, proximity):
+    # arena.ron has contacts and avoiders whose proximity sensors read other bodies: in one
+    # shared world the copies would bump into and see each other. Either alone rules it out.
+    text = open(path("scenarios", "arena.ron")).read()
+    if not contacts:
+        assert "    contacts: (iterations: 4),\n" in text
+        text = text.replace("    contacts: (iterations: 4),\n", "")
+    file = tmp_path / "arena.ron"
+    file.write_text(text)
+    scenario = swarm.load(file, set={} if proximity else {"vehicles[0].kind": '"2b"'})
+    with pytest.raises(swarm.SwarmError, match="no proximity sensors, no contacts"):
+        swarm.VecEnv(scenario, num_envs=2, batched=True)
+    env = swarm.VecEnv(scenario, num_envs=3, seed=4)
+    assert env.backend == "per_copy"
+    env.reset(seed=4)
+    for _ in range(20):
+        obs, *_ = env.step(np.zeros((3, env.n_agents, 2)))
+    for e in range(3):
+        alone = swarm.Simulation(scenario.with_seed(swarm.VecEnv.episode_seed(4, e, 0)))
+        alone.step(20)
+        assert np.array_equal(obs[e], alone.readings().astype(np.float32))
+    # Copies start in different places, so they read differently.
+    assert not np.array_equal(obs[0], obs[1])
+
+
 def test_reward_terms_and_callable():
     names = [name for name, _ in swarm.VecEnv.reward_terms()]
     assert names == ["source_distance", "approach", "speed"]

@@ -51,6 +51,6 @@ pub use sweep::{
 };
 pub use validate::{
     DEFAULT_MAX_VEHICLES, ESTIMATED_BYTES_PER_VEHICLE, Limits, MAX_PLACEMENT_DRAWS,
-    MAX_START_AREA_FRACTION, MAX_STEPS, MAX_VEHICLE_ENTRIES, Scenario, agent_rng, derive_seed,
-    human_bytes, load, load_text, validate,
+    MAX_START_AREA_FRACTION, MAX_STEPS, MAX_VEHICLE_ENTRIES, PlacementReport, Scenario, agent_rng,
+    derive_seed, human_bytes, load, load_text, validate,
 };

@@ -105,12 +105,15 @@ pub fn parse_ron<T: serde::de::DeserializeOwned>(
                 .to_string(),
         });
     }
-    let parse_error = |err: ron::error::SpannedError, field: String| ScenarioError::Parse {
-        path: path.to_path_buf(),
-        line: err.span.start.line,
-        col: err.span.start.col,
-        field,
-        message: err.code.to_string(),
+    let parse_error = |err: ron::error::SpannedError, field: String| {
+        let (line, col) = at_token(text, err.span.start.line, err.span.start.col);
+        ScenarioError::Parse {
+            path: path.to_path_buf(),
+            line,
+            col,
+            field,
+            message: err.code.to_string(),
+        }
     };
     let options = ron_options();
     let mut de = ron::Deserializer::from_str_with_options(text, &options)
@@ -172,8 +175,54 @@ fn first_token(text: &str) -> Option<usize> {
     }
 }
 
+/// Where the first token at or after RON's position `line`:`col` (counted in characters,
+/// from 1) stands, counted alike. RON reports a value of the wrong type where the blank
+/// before it starts (`overlapping_start: 1` at the space); the error is about the value.
+fn at_token(text: &str, line: usize, col: usize) -> (usize, usize) {
+    let line_start: usize = text
+        .split_inclusive('\n')
+        .take(line.saturating_sub(1))
+        .map(str::len)
+        .sum();
+    let Some(rest) = text.get(line_start..) else {
+        return (line, col);
+    };
+    let offset = match rest.char_indices().nth(col.saturating_sub(1)) {
+        Some((i, _)) => line_start + i,
+        None => return (line, col),
+    };
+    match first_token(&text[offset..]) {
+        Some(skip) if skip > 0 => {
+            let before = &text[..offset + skip];
+            let line = 1 + before.matches('\n').count();
+            let col = 1 + before.chars().rev().take_while(|&c| c != '\n').count();
+            (line, col)
+        }
+        _ => (line, col),
+    }
+}
+
 fn line_col(prefix: &[u8]) -> (usize, usize) {
     let line = 1 + prefix.iter().filter(|&&b| b == b'\n').count();
     let col = 1 + prefix.iter().rev().take_while(|&&b| b != b'\n').count();
     (line, col)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::at_token;
+
+    #[test]
+    fn errors_point_at_the_token_after_the_blank() {
+        // `steps:` then a blank: the value starts at column 9.
+        assert_eq!(at_token("(steps: x)", 1, 8), (1, 9));
+        // Already at a token: unchanged.
+        assert_eq!(at_token("(steps: x)", 1, 9), (1, 9));
+        // Over a line break and a comment, counting characters, not bytes.
+        let text = "(name: \"é\", steps:\n  // the count\n  x)";
+        assert_eq!(at_token(text, 1, 19), (3, 3));
+        // Nothing after the blank (the end of the text), or a position past it: unchanged.
+        assert_eq!(at_token("(steps: ", 1, 8), (1, 8));
+        assert_eq!(at_token("(steps: x)", 4, 2), (4, 2));
+    }
 }

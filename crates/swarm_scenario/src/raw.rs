@@ -64,9 +64,13 @@ pub struct RawContacts {
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub iterations: Option<u32>,
     /// Whether bodies may start overlapping. By default (`false`) a group draws each vehicle's
-    /// position again while its body would overlap one placed before it (or, under `Walls`,
-    /// cross a wall), and single vehicles whose bodies overlap are refused; `true` places
-    /// them as without contacts, for workloads that start packed on purpose.
+    /// position again, up to [`crate::MAX_PLACEMENT_DRAWS`] times, while its body would
+    /// overlap one placed before it (or, under `Walls`, cross a wall); a vehicle that finds no
+    /// such spot starts overlapping at its first draw clear of the obstacles, and `swarm run`
+    /// counts them in a warning. Single vehicles whose bodies overlap are refused, and so are
+    /// groups whose bodies would cover more than [`crate::MAX_START_AREA_FRACTION`] of their
+    /// region. `true` places them as without contacts, for workloads that start packed on
+    /// purpose.
     #[serde(default, skip_serializing_if = "is_false")]
     pub overlapping_start: bool,
 }

@@ -66,6 +66,16 @@ enum Placement {
     },
 }
 
+impl Placement {
+    /// The agents it places: one for a single pose, `count` for a group.
+    fn count(&self) -> u64 {
+        match *self {
+            Placement::Single(_) => 1,
+            Placement::Group { count, .. } => count,
+        }
+    }
+}
+
 #[derive(Clone, Debug, PartialEq)]
 struct Entry {
     body: AgentBody,
@@ -95,13 +105,15 @@ impl Scenario {
         self.raw.seed
     }
 
-    /// The same scenario under another seed: what `--set seed=…` gives, without checking it
-    /// again (nothing the seed changes can fail a check).
-    pub fn with_seed(&self, seed: u64) -> Scenario {
+    /// The same scenario under another seed: what `--set seed=…` gives. The seed draws the
+    /// groups' placement, so with obstacles it is checked again: an error, naming `path`,
+    /// when a group vehicle finds no spot clear of them (the one check a seed can fail).
+    pub fn with_seed(&self, path: &Path, seed: u64) -> Result<Scenario, ScenarioError> {
         let mut scenario = self.clone();
         scenario.raw.seed = seed;
         scenario.config.noise.seed = seed;
-        scenario
+        scenario.check_obstacles(&Checker { path })?;
+        Ok(scenario)
     }
 
     /// The render settings the scenario carries.
@@ -112,18 +124,32 @@ impl Scenario {
     /// The ids of the agents entry `entry` of `vehicles` places: one for a single pose, `count`
     /// consecutive ones for a group; `None` past the last entry.
     pub fn entry_ids(&self, entry: usize) -> Option<std::ops::Range<u32>> {
-        let mut first = 0u64;
-        for (i, e) in self.entries.iter().enumerate() {
-            let count = match e.placement {
-                Placement::Single(_) => 1,
-                Placement::Group { count, .. } => count,
-            };
-            if i == entry {
-                return Some(first as u32..(first + count) as u32);
-            }
-            first += count;
-        }
-        None
+        self.entry_agents().nth(entry).map(|(ids, _)| ids)
+    }
+
+    /// Each entry of `vehicles` in order, with the ids of the agents it places (as
+    /// [`Scenario::entry_ids`]) and their body: one pass over the entries.
+    pub fn entry_agents(&self) -> impl Iterator<Item = (std::ops::Range<u32>, AgentBody)> + '_ {
+        self.numbered()
+            .map(|(first, e)| (first..first + e.placement.count() as u32, e.body))
+    }
+
+    /// Every agent's body, in id order, without placing them: what [`Scenario::initial_state`]
+    /// gives the agents, at none of its cost.
+    pub fn agent_bodies(&self) -> impl Iterator<Item = AgentBody> + '_ {
+        self.entries
+            .iter()
+            .flat_map(|e| std::iter::repeat_n(e.body, e.placement.count() as usize))
+    }
+
+    /// Each entry with the id of the first agent it places.
+    fn numbered(&self) -> impl Iterator<Item = (u32, &Entry)> {
+        self.entries.iter().scan(0u32, |next, e| {
+            let first = *next;
+            // Agent ids are `u32`, as in `initial_state`.
+            *next = next.wrapping_add(e.placement.count() as u32);
+            Some((first, e))
+        })
     }
 
     /// The initial state: single vehicles at their poses, groups placed from the seed, numbered
@@ -139,14 +165,55 @@ impl Scenario {
     /// obstacles and starts overlapping, for the contacts to part. Validation refuses groups
     /// dense enough for that to be likely ([`MAX_START_AREA_FRACTION`]).
     pub fn initial_state(&self) -> SimState {
-        let agents = self.place(true, false).0;
-        SimState {
-            step: 0,
-            next_id: agents.len() as u32,
-            agents,
-            delays: Vec::new(),
-        }
+        self.initial_state_with_report().0
     }
+
+    /// [`Scenario::initial_state`], and how many vehicles found no room apart.
+    pub fn initial_state_with_report(&self) -> (SimState, PlacementReport) {
+        let placed = self.place(true, false);
+        let state = SimState {
+            step: 0,
+            next_id: placed.agents.len() as u32,
+            agents: placed.agents,
+            delays: Vec::new(),
+        };
+        let report = PlacementReport {
+            overlapping: placed.overlapping,
+        };
+        (state, report)
+    }
+}
+
+/// What placing a scenario's vehicles found.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct PlacementReport {
+    /// Group vehicles that, with contacts starting bodies apart, found no spot clear of the
+    /// bodies placed before them (and the walls) in [`MAX_PLACEMENT_DRAWS`] draws, and so
+    /// start overlapping for the contacts to part.
+    pub overlapping: u64,
+}
+
+impl PlacementReport {
+    /// What to warn of, if any vehicle starts overlapping: the one wording `swarm run` and
+    /// the Python package print.
+    pub fn warning(&self) -> Option<String> {
+        (self.overlapping > 0).then(|| {
+            format!(
+                "{} vehicles found no spot clear of the others in {MAX_PLACEMENT_DRAWS} draws and start overlapping; the contacts part them",
+                self.overlapping
+            )
+        })
+    }
+}
+
+/// What [`Scenario::place`] gives.
+struct Placing {
+    /// Every agent's starting state (empty for a check).
+    agents: Vec<AgentState>,
+    /// The first vehicle whose body touches an obstacle.
+    misplaced: Option<Misplaced>,
+    /// Group vehicles that start overlapping a body placed before them.
+    overlapping: u64,
 }
 
 /// Why a vehicle has no valid starting place.
@@ -199,13 +266,11 @@ impl Scenario {
                 continue;
             }
             radius = radius.max(r);
-            let (count, a, b) = match entry.placement {
-                Placement::Single(pose) => (1, pose.position, pose.position),
-                Placement::Group {
-                    count, min, max, ..
-                } => (count, min, max),
+            let (a, b) = match entry.placement {
+                Placement::Single(pose) => (pose.position, pose.position),
+                Placement::Group { min, max, .. } => (min, max),
             };
-            bodies = bodies.saturating_add(count as usize);
+            bodies = bodies.saturating_add(entry.placement.count() as usize);
             lo = lo.min(a);
             hi = hi.max(b);
         }
@@ -216,7 +281,7 @@ impl Scenario {
     /// (after which, with `stop`, nothing more is placed). With `apart` (and contacts that
     /// start bodies apart), groups keep clear of the bodies placed before them.
     /// With `stop` (a check), the returned states are empty.
-    fn place(&self, apart: bool, stop: bool) -> (Vec<AgentState>, Option<Misplaced>) {
+    fn place(&self, apart: bool, stop: bool) -> Placing {
         let mut agents = Vec::with_capacity(if stop { 0 } else { self.n_agents as usize });
         // The next agent's id.
         let mut n = 0usize;
@@ -226,21 +291,10 @@ impl Scenario {
         } else {
             None
         };
-        // Single vehicles first, so that groups, wherever they are listed, avoid them all.
+        // Single vehicles first, so that groups, wherever they are listed, avoid them all
+        // (validation has refused singles that overlap).
         if let Some(placed) = &mut placed {
-            let mut id = 0u32;
-            for e in &self.entries {
-                match e.placement {
-                    Placement::Single(pose) => {
-                        let r = self.body_radius(e.body);
-                        if r > 0.0 {
-                            placed.insert(pose.position, r, id);
-                        }
-                        id += 1;
-                    }
-                    Placement::Group { count, .. } => id += count as u32,
-                }
-            }
+            self.insert_singles(placed);
         }
         let mut push = |id: &mut usize, body, pose| {
             if !stop {
@@ -253,6 +307,7 @@ impl Scenario {
             *id += 1;
         };
         let mut misplaced = None;
+        let mut overlapping = 0;
         'entries: for (entry, e) in self.entries.iter().enumerate() {
             let radius = self.body_radius(e.body);
             match e.placement {
@@ -276,7 +331,7 @@ impl Scenario {
                     let mut bodies = placed.as_mut().filter(|_| radius > 0.0);
                     for member in 0..count {
                         let id = n as u64;
-                        let (pose, clear) = self.group_pose(
+                        let (pose, clear, apart) = self.group_pose(
                             &boxes,
                             bodies.as_deref(),
                             id,
@@ -292,21 +347,26 @@ impl Scenario {
                         }
                         if let Some(b) = bodies.as_deref_mut() {
                             b.insert(pose.position, radius, id as u32);
+                            overlapping += u64::from(!apart);
                         }
                         push(&mut n, e.body, pose);
                     }
                 }
             }
         }
-        (agents, misplaced)
+        Placing {
+            agents,
+            misplaced,
+            overlapping,
+        }
     }
 
     /// Group vehicle `id`'s pose: drawn from its own stream in the region (x, y, then the
     /// heading), and, while its disc would touch an obstacle, or, with `placed`, overlap a
     /// body of it or cross a wall, x and y drawn again, at most [`MAX_PLACEMENT_DRAWS`]
     /// times. With `placed`, a vehicle that finds no spot clear of all three takes its first
-    /// draw clear of the obstacles. Returns the pose and whether it is clear of the
-    /// obstacles (the same for any `placed`, since the draws are).
+    /// draw clear of the obstacles. Returns the pose, whether it is clear of the obstacles
+    /// (the same for any `placed`, since the draws are), and whether it is clear of all three.
     fn group_pose(
         &self,
         boxes: &[(DVec2, DVec2)],
@@ -315,7 +375,7 @@ impl Scenario {
         [min, max]: [DVec2; 2],
         heading: Option<f64>,
         radius: f64,
-    ) -> (Pose, bool) {
+    ) -> (Pose, bool, bool) {
         let mut rng = agent_rng(self.raw.seed, id);
         let size = max - min;
         let draw = |rng: &mut Pcg64Mcg| {
@@ -352,7 +412,7 @@ impl Scenario {
             position,
             heading: heading.unwrap_or(theta),
         };
-        (pose, first_off.is_some())
+        (pose, first_off.is_some(), ok)
     }
 
     /// Refuses single poses whose body touches an obstacle, groups in which a vehicle finds
@@ -362,10 +422,16 @@ impl Scenario {
         if self.starts_apart() {
             self.check_apart(ck)?;
         }
+        self.check_obstacles(ck)
+    }
+
+    /// Refuses single poses whose body touches an obstacle and groups in which a vehicle
+    /// finds no spot clear of the obstacles under the scenario's seed.
+    fn check_obstacles(&self, ck: &Checker<'_>) -> Result<(), ScenarioError> {
         if self.config.bodies.obstacles.is_empty() {
             return Ok(());
         }
-        match self.place(false, true).1 {
+        match self.place(false, true).misplaced {
             None => Ok(()),
             Some(Misplaced::InObstacle { entry, obstacle }) => Err(ck.err(
                 format!("vehicles[{entry}].pose"),
@@ -376,10 +442,31 @@ impl Scenario {
             Some(Misplaced::NoRoom { entry, member, id }) => Err(ck.err(
                 format!("vehicles[{entry}]"),
                 format!(
-                    "vehicle {member} of the group (id {id}) found no spot clear of the obstacles in {MAX_PLACEMENT_DRAWS} draws; give the group more room"
+                    "vehicle {member} of the group (id {id}) found no spot clear of the obstacles in {MAX_PLACEMENT_DRAWS} draws under seed {}; give the group more room",
+                    self.raw.seed
                 ),
             )),
         }
+    }
+
+    /// Inserts the body of every single vehicle into `placed`, in id order, and returns the
+    /// first entry whose body overlaps one inserted before it, with that body's id.
+    fn insert_singles(&self, placed: &mut Placed) -> Option<(usize, u32)> {
+        let mut first = None;
+        for (entry, (id, e)) in self.numbered().enumerate() {
+            let r = self.body_radius(e.body);
+            if let Placement::Single(pose) = e.placement
+                && r > 0.0
+            {
+                if first.is_none()
+                    && let Some(other) = placed.overlapped(pose.position, r)
+                {
+                    first = Some((entry, other));
+                }
+                placed.insert(pose.position, r, id);
+            }
+        }
+        first
     }
 
     /// With contacts that start bodies apart: no two single vehicles' bodies overlap, and no
@@ -389,28 +476,15 @@ impl Scenario {
         const HINT: &str =
             "with contacts on, bodies start apart unless contacts.overlapping_start is true";
         let singles = |e: &Entry| matches!(e.placement, Placement::Single(_));
-        if let Some(mut placed) = self.placed_set(singles) {
-            let mut id = 0u32;
-            for (entry, e) in self.entries.iter().enumerate() {
-                let r = self.body_radius(e.body);
-                match e.placement {
-                    Placement::Single(pose) => {
-                        if r > 0.0 {
-                            if let Some(other) = placed.overlapped(pose.position, r) {
-                                return Err(ck.err(
-                                    format!("vehicles[{entry}].pose"),
-                                    format!(
-                                        "the vehicle's body would start overlapping that of vehicle {other} ({HINT})"
-                                    ),
-                                ));
-                            }
-                            placed.insert(pose.position, r, id);
-                        }
-                        id += 1;
-                    }
-                    Placement::Group { count, .. } => id += count as u32,
-                }
-            }
+        if let Some(mut placed) = self.placed_set(singles)
+            && let Some((entry, other)) = self.insert_singles(&mut placed)
+        {
+            return Err(ck.err(
+                format!("vehicles[{entry}].pose"),
+                format!(
+                    "the vehicle's body would start overlapping that of vehicle {other} ({HINT})"
+                ),
+            ));
         }
         for (entry, e) in self.entries.iter().enumerate() {
             let r = self.body_radius(e.body);
@@ -803,10 +877,7 @@ fn place_vehicles(
         let at = format!("vehicles[{i}]");
         let body = vehicle_body(ck, &at, v, custom, &mut kinds)?;
         let placement = placement(ck, &at, v, min, max)?;
-        n_agents = n_agents.saturating_add(match placement {
-            Placement::Single(_) => 1,
-            Placement::Group { count, .. } => count,
-        });
+        n_agents = n_agents.saturating_add(placement.count());
         // Single vehicles count against the limit as group members do.
         if n_agents > limits.max_vehicles {
             let field = match placement {
@@ -831,11 +902,9 @@ fn place_vehicles(
                 AgentBody::Vehicle(k) => {
                     let kind = &kinds[usize::from(k.0)];
                     let per = u64::from(kind.delay) * kind.sensors.len() as u64 * 16;
-                    let count = match e.placement {
-                        Placement::Single(_) => 1,
-                        Placement::Group { count, .. } => count,
-                    };
-                    count.saturating_mul(if per > 0 { per + 96 } else { 0 })
+                    e.placement
+                        .count()
+                        .saturating_mul(if per > 0 { per + 96 } else { 0 })
                 }
                 AgentBody::Gradient(_) => 0,
             })

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import json
 import os
+import warnings
 from typing import Any, Callable, Mapping, Optional, Sequence, Tuple, Union
 
 import numpy as np
@@ -138,6 +139,8 @@ class Simulation(_swarm.Simulation):
 
     def __init__(self, scenario: Union[Scenario, PathLike], threads: Optional[int] = None):
         self._float = np.float32 if self.precision == "f32" else np.float64
+        if self.start_warning is not None:
+            warnings.warn(self.start_warning, stacklevel=2)
 
     def state(self, out: Optional[dict] = None) -> dict:
         """Every living agent in id order: ``id``, ``kind`` (-1 for point agents), ``x``,
@@ -212,8 +215,8 @@ class VecEnv:
     def backend(self) -> str:
         """``"batched"``: every copy's vehicles share one simulation, which steps them all at
         once on every core (chosen when copies cannot affect each other and the world does
-        not depend on the clock: no carried sources, no moving or switching sources, no
-        delays); ``"per_copy"``: one simulation per copy."""
+        not depend on the clock: no carried sources, no proximity sensors, no contacts, no
+        moving or switching sources, no delays); ``"per_copy"``: one simulation per copy."""
         return self._env.backend
 
     @staticmethod
