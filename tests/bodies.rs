@@ -416,17 +416,23 @@ fn contact_rounds_find_every_overlapping_pair() {
     }
 }
 
+/// Scenario `file`, whose one group of 10⁶ vehicles fills its square world of side `side`, cut
+/// to `count` vehicles in a world of side `new_side` (the same density when `new_side` is
+/// `side` × √(count / 10⁶)).
+fn scaled(file: &str, count: u32, side: &str, new_side: &str) -> Scenario {
+    let text = std::fs::read_to_string(crate::util::scenario(file)).unwrap();
+    assert!(text.contains(side), "{file} has a side of {side}");
+    let text = text
+        .replace("count: 1000000", &format!("count: {count}"))
+        .replace(side, new_side);
+    scenario_from_text(&format!("{file}@{count}"), &text)
+}
+
 /// Every new scenario gives the same poses on one thread and on the pool, and a simulation
 /// restored from a snapshot halfway continues bit for bit.
 #[test]
 fn bodies_do_not_depend_on_threads_or_restores() {
-    let crowd = {
-        let text = std::fs::read_to_string(crate::util::scenario("crowd_1m.ron")).unwrap();
-        let text = text
-            .replace("count: 1000000", "count: 20000")
-            .replace("161.8", "22.88");
-        scenario_from_text("crowd_20k.ron", &text)
-    };
+    let crowd = scaled("crowd_1m.ron", 20000, "161.8", "22.88");
     for (name, s) in [
         ("arena", load_scenario("arena")),
         ("shadow", load_scenario("shadow")),
@@ -451,6 +457,69 @@ fn bodies_do_not_depend_on_threads_or_restores() {
             serial,
             run(Parallelism::Serial, Some(25)),
             "{name}: restore"
+        );
+    }
+}
+
+/// Vehicles are stored in the Z order of their starting positions; the same vehicles spawned
+/// one by one in id order, and so stored in id order, give the same bits: contacts (summed
+/// over many at once in the packed circles), obstacles and proximity sensors do not depend on
+/// storage order.
+#[test]
+fn bodies_do_not_depend_on_storage_order() {
+    let crowd = scaled("crowd_1m.ron", 5000, "161.8", "11.44");
+    // Packed so densely that each body sums many contacts, in an order that matters.
+    let circles = scaled("bench/circles.ron", 5000, "12.53", "0.886");
+    for (name, s) in [
+        ("arena", load_scenario("arena")),
+        ("crowd", crowd),
+        ("circles", circles),
+    ] {
+        let start = s.initial_state();
+        // Whether each kind's vehicles are stored in id order.
+        let stored = |sim: &mut Simulation| -> bool {
+            let world = sim.world_mut();
+            let mut query = world.query::<(&swarm_core::AgentId, &swarm_core::KindIndex)>();
+            let mut last = std::collections::HashMap::new();
+            query
+                .iter(world)
+                .all(|(id, kind)| last.insert(kind.0, id.0).is_none_or(|before| before < id.0))
+        };
+        let mut zorder = Simulation::new(s.config.clone(), start.clone());
+        let empty = swarm_core::SimState {
+            agents: Vec::new(),
+            next_id: 0,
+            ..start.clone()
+        };
+        let mut by_id = Simulation::new(s.config.clone(), empty);
+        for a in &start.agents {
+            assert_eq!(by_id.spawn(a.body, a.pose).unwrap(), a.id);
+        }
+        assert!(stored(&mut by_id), "{name}: spawned one by one in id order");
+        assert!(
+            !stored(&mut zorder),
+            "{name}: the test needs storage out of id order"
+        );
+        for sim in [&mut zorder, &mut by_id] {
+            sim.set_parallelism(Parallelism::Parallel);
+            for _ in 0..40 {
+                sim.tick();
+            }
+        }
+        let (a, b) = (zorder.poses(), by_id.poses());
+        let differ = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+        assert!(
+            a.len() == b.len() && differ == 0,
+            "{name}: {differ} of {} poses differ",
+            a.len()
+        );
+        let (a, b) = (zorder.readings(), by_id.readings());
+        let differ = a.iter().zip(&b).filter(|(p, q)| p != q).count();
+        assert!(differ == 0, "{name}: {differ} vehicles' readings differ");
+        assert_eq!(
+            zorder.contact_counts(),
+            by_id.contact_counts(),
+            "{name}: contact counts"
         );
     }
 }

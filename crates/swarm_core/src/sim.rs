@@ -362,7 +362,12 @@ impl Simulation {
             world.insert_resource(Model::<F>::new(&config.kinds, &config.bounds, &config.noise));
             world.insert_resource(ActiveField::<F>::default());
             world.insert_resource(DelayLines::<F>::from_states(&[], step));
-            spawn_agents::<F>(&mut world, &config.kinds, n_agents, agent, &per_kind, followers);
+            // Stored in space order where a neighbour index will be read.
+            let spatial = {
+                let bodies = world.resource::<BodyModel<F>>();
+                bodies.proximity || bodies.resolves()
+            };
+            spawn_agents::<F>(&mut world, &config.kinds, n_agents, agent, &per_kind, followers, spatial);
         });
         world.insert_resource(config.kinds);
         let (tick, extract, sense) = crate::with_precision!(precision, F => (
@@ -1092,7 +1097,8 @@ impl<I: Iterator> Iterator for Exact<I> {
 
 impl<I: Iterator> ExactSizeIterator for Exact<I> {}
 
-/// Spawns the agents, vehicles kind by kind in id order, then the point agents.
+/// Spawns the agents: vehicles kind by kind, each kind in id order or, when `spatial`, in
+/// [`spatial_order`]; then the point agents.
 fn spawn_agents<F: Real>(
     world: &mut World,
     kinds: &VehicleKinds,
@@ -1100,19 +1106,27 @@ fn spawn_agents<F: Real>(
     agent: &dyn Fn(usize) -> AgentState,
     per_kind: &[usize],
     followers: usize,
+    spatial: bool,
 ) {
     for (k, &count) in per_kind.iter().enumerate() {
         if count == 0 {
             continue;
         }
-        let of_kind = (0..n_agents)
-            .map(agent)
-            .filter(|a| a.body == AgentBody::Vehicle(KindIndex(k as u16)));
+        let body = AgentBody::Vehicle(KindIndex(k as u16));
         with_sensor_count!(kinds.0[k].sensors.len(), S => {
-            world.spawn_batch(Exact {
-                inner: of_kind.map(|a| vehicle_bundle::<F, S>(&a)),
-                left: count,
-            });
+            if spatial {
+                let order = spatial_order(n_agents, agent, body);
+                world.spawn_batch(Exact {
+                    inner: order.iter().map(|&i| vehicle_bundle::<F, S>(&agent(i as usize))),
+                    left: count,
+                });
+            } else {
+                let of_kind = (0..n_agents).map(agent).filter(|a| a.body == body);
+                world.spawn_batch(Exact {
+                    inner: of_kind.map(|a| vehicle_bundle::<F, S>(&a)),
+                    left: count,
+                });
+            }
         });
     }
     if followers > 0 {
@@ -1125,6 +1139,57 @@ fn spawn_agents<F: Real>(
             left: followers,
         });
     }
+}
+
+/// The places among `agent(0..n_agents)` of the agents of `body`, in the Z order of their
+/// positions across the box that holds them (ties, and positions that are not finite, in
+/// place order).
+///
+/// With a neighbour index, vehicles are spawned, and so stored, in this order: neighbours in
+/// the world sit near each other in the tables, so the passes over the tables (sensing,
+/// gathering the bodies) read the index nearly in sequence instead of at random. Results do
+/// not depend on storage order, so the order changes no bit; as the vehicles move it decays
+/// towards random. It takes 16 bytes a vehicle while spawning.
+fn spatial_order(
+    n_agents: usize,
+    agent: &dyn Fn(usize) -> AgentState,
+    body: AgentBody,
+) -> Vec<u32> {
+    let positions = || {
+        (0..n_agents).filter_map(|i| {
+            let a = agent(i);
+            (a.body == body).then_some((i as u32, a.pose.position.to_array()))
+        })
+    };
+    let (mut lo, mut hi) = ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]);
+    for (_, p) in positions() {
+        for k in 0..2 {
+            if p[k].is_finite() {
+                lo[k] = lo[k].min(p[k]);
+                hi[k] = hi[k].max(p[k]);
+            }
+        }
+    }
+    // Each coordinate on 16 bits of the box, the bits of x and y interleaved.
+    let cell = |v: f64, k: usize| -> u64 {
+        let span = hi[k] - lo[k];
+        if !(v.is_finite() && span > 0.0) {
+            return 0;
+        }
+        (((v - lo[k]) / span) * 65535.0).clamp(0.0, 65535.0) as u64
+    };
+    let spread = |mut v: u64| -> u64 {
+        v = (v | (v << 8)) & 0x00ff_00ff;
+        v = (v | (v << 4)) & 0x0f0f_0f0f;
+        v = (v | (v << 2)) & 0x3333_3333;
+        (v | (v << 1)) & 0x5555_5555
+    };
+    // The key above the place, so that sorting the words sorts by key, then place.
+    let mut keyed: Vec<u64> = positions()
+        .map(|(i, p)| (spread(cell(p[0], 0)) | (spread(cell(p[1], 1)) << 1)) << 32 | u64::from(i))
+        .collect();
+    keyed.sort_unstable();
+    keyed.into_iter().map(|w| w as u32).collect()
 }
 
 /// Spawns one entity per source, in scenario order.
