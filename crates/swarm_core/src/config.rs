@@ -47,13 +47,7 @@ impl SimConfig {
     /// Whether anything of bodies is in play: [`SimConfig::resolves_bodies`], shadows, or a
     /// kind with a proximity sensor.
     pub fn has_bodies(&self) -> bool {
-        self.resolves_bodies()
-            || self.bodies.occlusion
-            || self
-                .kinds
-                .0
-                .iter()
-                .any(|k| k.sensors.iter().any(|s| s.proximity.is_some()))
+        self.resolves_bodies() || self.bodies.occlusion || self.kinds.any_proximity()
     }
 }
 
@@ -361,6 +355,15 @@ impl std::error::Error for VehicleKindError {}
 /// Every vehicle kind of the simulation, indexed by [`crate::KindIndex`].
 #[derive(Resource, Clone, Debug, Default, PartialEq, Serialize, Deserialize)]
 pub struct VehicleKinds(pub Vec<VehicleParams>);
+
+impl VehicleKinds {
+    /// Whether any kind has a proximity sensor, which reads the other vehicles' bodies.
+    pub fn any_proximity(&self) -> bool {
+        self.0
+            .iter()
+            .any(|k| k.sensors.iter().any(|s| s.proximity.is_some()))
+    }
+}
 
 /// How vehicles sense the sources other vehicles carry.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq, Serialize, Deserialize)]

@@ -363,10 +363,7 @@ impl Simulation {
             world.insert_resource(ActiveField::<F>::default());
             world.insert_resource(DelayLines::<F>::from_states(&[], step));
             // Stored in space order where a neighbour index will be read.
-            let spatial = {
-                let bodies = world.resource::<BodyModel<F>>();
-                bodies.proximity || bodies.resolves()
-            };
+            let spatial = world.resource::<BodyModel<F>>().indexed();
             spawn_agents::<F>(&mut world, &config.kinds, n_agents, agent, &per_kind, followers, spatial);
         });
         world.insert_resource(config.kinds);
@@ -1113,20 +1110,17 @@ fn spawn_agents<F: Real>(
             continue;
         }
         let body = AgentBody::Vehicle(KindIndex(k as u16));
+        let of_kind: Box<dyn Iterator<Item = AgentState>> = if spatial {
+            let order = spatial_order(n_agents, agent, body);
+            Box::new(order.into_iter().map(|i| agent(i as usize)))
+        } else {
+            Box::new((0..n_agents).map(agent).filter(move |a| a.body == body))
+        };
         with_sensor_count!(kinds.0[k].sensors.len(), S => {
-            if spatial {
-                let order = spatial_order(n_agents, agent, body);
-                world.spawn_batch(Exact {
-                    inner: order.iter().map(|&i| vehicle_bundle::<F, S>(&agent(i as usize))),
-                    left: count,
-                });
-            } else {
-                let of_kind = (0..n_agents).map(agent).filter(|a| a.body == body);
-                world.spawn_batch(Exact {
-                    inner: of_kind.map(|a| vehicle_bundle::<F, S>(&a)),
-                    left: count,
-                });
-            }
+            world.spawn_batch(Exact {
+                inner: of_kind.map(|a| vehicle_bundle::<F, S>(&a)),
+                left: count,
+            });
         });
     }
     if followers > 0 {

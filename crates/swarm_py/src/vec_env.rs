@@ -95,9 +95,12 @@ enum Backend {
 fn batchable(scenario: &swarm_scenario::Scenario) -> bool {
     let config = &scenario.config;
     config.bodies.contacts.is_none()
-        && config.kinds.0.iter().all(|k| {
-            k.carries.is_none() && k.delay == 0 && k.sensors.iter().all(|s| s.proximity.is_none())
-        })
+        && !config.kinds.any_proximity()
+        && config
+            .kinds
+            .0
+            .iter()
+            .all(|k| k.carries.is_none() && k.delay == 0)
         && config
             .sources
             .0

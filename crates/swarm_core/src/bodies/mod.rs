@@ -231,10 +231,7 @@ impl<F: Real> BodyModel<F> {
             + 1e-9;
         let prims: Vec<Prim<F>> = settings.obstacles.iter().map(Prim::compile).collect();
         let size = bounds.size();
-        let proximity = kinds
-            .0
-            .iter()
-            .any(|k| k.sensors.iter().any(|s| s.proximity.is_some()));
+        let proximity = kinds.any_proximity();
         BodyModel {
             contacts: settings.contacts,
             occlusion: settings.occlusion,
@@ -276,6 +273,12 @@ impl<F: Real> BodyModel<F> {
     /// Whether the contacts set has work: vehicle contacts, obstacles or walls.
     pub(crate) fn resolves(&self) -> bool {
         self.contacts.is_some() || !self.prims.is_empty() || self.walls.is_some()
+    }
+
+    /// Whether a neighbour index of the vehicles is built each tick: for proximity sensors,
+    /// or for contacts between vehicles.
+    pub(crate) fn indexed(&self) -> bool {
+        self.proximity || self.contacts.is_some()
     }
 
     /// Whether sensing reads bodies: proximity sensors, or shadows cast by obstacles.
