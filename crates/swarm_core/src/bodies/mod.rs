@@ -15,8 +15,10 @@
 //! Each of `iterations` rounds moves every vehicle by half of each overlap it has with
 //! another, along the line of centres (the minimum image on a torus), all computed from the
 //! positions before the round: `p_i += Σ_j ½ (R_i + R_j − |p_i − p_j|) (p_i − p_j)/|p_i − p_j|`
-//! over the `j` it overlaps. The terms are summed in the neighbour index's order (cells, then
-//! ids), so the result does not depend on threads, storage or SIMD path. Two centres exactly
+//! over the `j` it overlaps. The terms are summed in eight partial sums by the other body's
+//! place in the neighbour index (whose order is cells, then ids) modulo eight, each in the
+//! index's order, and the eight are added in a fixed tree, so the result does not depend on
+//! threads, storage or SIMD path. Two centres exactly
 //! on top of each other part along x, the lower id to −x. Every pair that overlaps at the
 //! start of a round is found: a vehicle's candidates (a list kept from the index build, or a
 //! query in each round; see `rounds.rs`) hold every body it can have come to overlap since the

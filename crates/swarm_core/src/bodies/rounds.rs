@@ -12,10 +12,16 @@
 //!   [`MAX_LISTED`] a body, each body queries the index in every round, reaching as much
 //!   farther as the farthest any body has moved since the build.
 //!
-//! Both keep the candidates in the index's order and sum the terms of the pairs in contact in
-//! that order (a query's pass computes every candidate's term side by side and adds the
-//! others as zeros, which change no bit), so the same terms are summed in the same order
-//! whichever is used, at any SIMD width: the choice changes no bit.
+//! Both keep the candidates in the index's order. A body's terms are summed in
+//! [`SUM_LANES`] partial sums, the candidate in sorted place `j` going to lane
+//! `j % SUM_LANES`, each lane in candidate order, and the lanes are added in a fixed tree at
+//! the end. A list adds its entries one by one to their lanes; a query's pass computes a
+//! chunk of `SUM_LANES` consecutive sorted places side by side (two chunks at a time where
+//! the run is long enough) and adds each lane's term to its own sum, a zero where there is
+//! no contact, which changes no bit. So the same terms go to the same sums in the same order
+//! whichever is used, at any SIMD width: the choice changes no bit. The partial sums keep
+//! eight independent chains of additions per body, where one sum in candidate order made
+//! every addition wait for the last.
 //!
 //! A round computes only the bodies that the last round moved, or whose candidates it moved
 //! (every body in the first round and the first after a rebuild). Any other body would
@@ -24,7 +30,6 @@
 
 use super::index::{IndexWorld, NeighbourIndex};
 use super::{BodyModel, BodyScratch, fill};
-use crate::bounds::near_image;
 use crate::lanes::{Real, SimdPath, dispatch};
 
 /// Bodies per part of a round's parallel pass, and of the candidate lists.
@@ -74,25 +79,58 @@ pub(super) struct RoundTotals {
     pub(super) touching: u64,
 }
 
-/// One body's sums over its contacts in a round.
+/// Lanes of a body's partial sums: the term of the candidate in sorted place `j` goes to
+/// lane `j % SUM_LANES`, and the lanes are added in a fixed tree at the end. The same for
+/// every SIMD path (a path narrower than this computes a chunk in two or more registers),
+/// so the sums do not depend on it.
+const SUM_LANES: usize = 8;
+
+/// One body's sums over its contacts in a round, in [`SUM_LANES`] partial sums, and its
+/// counts of contacts in as many lanes.
 #[derive(Clone, Copy)]
 struct Push<F> {
-    sx: F,
-    sy: F,
-    overlaps: u32,
-    near: u32,
+    sx: [F; SUM_LANES],
+    sy: [F; SUM_LANES],
+    /// Candidates touching the body.
+    near: [u32; SUM_LANES],
+    /// Those of them after it in the index.
+    later: [u32; SUM_LANES],
 }
 
 impl<F: Real> Push<F> {
+    fn new() -> Self {
+        Push {
+            sx: [F::ZERO; SUM_LANES],
+            sy: [F::ZERO; SUM_LANES],
+            near: [0; SUM_LANES],
+            later: [0; SUM_LANES],
+        }
+    }
+
+    /// The push: the lanes' sums added in a fixed tree.
+    #[inline(always)]
+    fn total(&self) -> (F, F) {
+        let tree =
+            |v: &[F; SUM_LANES]| ((v[0] + v[1]) + (v[2] + v[3])) + ((v[4] + v[5]) + (v[6] + v[7]));
+        (tree(&self.sx), tree(&self.sy))
+    }
+
+    /// Candidates touching the body, and those of them after it in the index.
+    #[inline(always)]
+    fn counts(&self) -> (u32, u32) {
+        (self.near.iter().sum(), self.later.iter().sum())
+    }
+
     /// Adds the terms of the bodies in sorted places `run`, centred at `x` and `y`, on the
     /// body in sorted place `i` at `p`, in order, skipping the body itself.
     ///
-    /// Without a branch on contact, so that the compiler vectorises it at the width of the
-    /// calling [`crate::SimdPath`]: the terms of a block of candidates are computed side by
-    /// side, each exactly as [`Push::add_listed`] computes it (zero where there is no
-    /// contact), and then added one by one in order. A zero added to a sum that began at +0
-    /// changes no bit of it, so the sums are those of adding only the contacts, whatever the
-    /// width.
+    /// In chunks of [`SUM_LANES`] sorted places aligned to multiples of it, without a branch,
+    /// so that the compiler vectorises a chunk at the width of the calling
+    /// [`crate::SimdPath`]: every lane computes its candidate's term exactly as
+    /// [`Push::add_listed`] does, and zero where there is none (outside the run, the body
+    /// itself, no contact), and adds it to its own lane's sum. A zero added to a sum that
+    /// began at +0 changes no bit of it, so each lane holds the sum of its contacts in order,
+    /// as a list gives it.
     #[inline(always)]
     #[expect(clippy::too_many_arguments, reason = "the columns of the index")]
     fn add_run(
@@ -106,51 +144,145 @@ impl<F: Real> Push<F> {
         p: [F; 2],
         run: std::ops::Range<usize>,
     ) {
-        let (ri, own) = (radii[i], ids[i]);
-        let torus = index.torus();
-        let mut j = run.start;
-        while j < run.end {
-            let m = (run.end - j).min(BLOCK);
-            let block = if m == BLOCK {
-                let cut = |v: &[F]| -> [F; BLOCK] { v[j..j + BLOCK].try_into().unwrap() };
-                let is: [u32; BLOCK] = ids[j..j + BLOCK].try_into().unwrap();
-                block_terms(&cut(x), &cut(y), &cut(radii), &is, j, i, own, ri, p, torus)
+        let body = Body {
+            p,
+            r: radii[i],
+            id: ids[i],
+            // Sorted places fit in u32 (the index numbers bodies so), and u32 lanes are as
+            // narrow as f32 ones.
+            slot: i as u32,
+            run: (run.start as u32, run.end as u32),
+            torus: index.torus(),
+        };
+        let n = x.len();
+        let mut a = run.start - run.start % SUM_LANES;
+        while a < run.end {
+            if a + 2 * SUM_LANES <= n && a + SUM_LANES < run.end {
+                // Two chunks at once, whose terms are computed side by side.
+                const TWO: usize = 2 * SUM_LANES;
+                let (xs, ys, rs, is) = (cut::<TWO, _>(x, a), cut(y, a), cut(radii, a), cut(ids, a));
+                self.add_chunks::<TWO>(&xs, &ys, &rs, &is, a as u32, &body);
+                a += TWO;
+            } else if a + SUM_LANES <= n {
+                let (xs, ys, rs, is) = (cut(x, a), cut(y, a), cut(radii, a), cut(ids, a));
+                self.add_chunks::<SUM_LANES>(&xs, &ys, &rs, &is, a as u32, &body);
+                a += SUM_LANES;
             } else {
-                // A short block, padded with bodies infinitely far away, whose terms are zero.
+                // The last chunk of the arrays, padded with bodies infinitely far away.
                 let far = F::from_f64(f64::INFINITY);
-                let (mut xs, mut ys, mut rs, mut is) =
-                    ([far; BLOCK], [far; BLOCK], [F::ZERO; BLOCK], [0u32; BLOCK]);
-                xs[..m].copy_from_slice(&x[j..j + m]);
-                ys[..m].copy_from_slice(&y[j..j + m]);
-                rs[..m].copy_from_slice(&radii[j..j + m]);
-                is[..m].copy_from_slice(&ids[j..j + m]);
-                block_terms(&xs, &ys, &rs, &is, j, i, own, ri, p, torus)
-            };
-            for l in 0..m {
-                self.sx += block.tx[l];
-                self.sy += block.ty[l];
+                let (mut xs, mut ys) = ([far; SUM_LANES], [far; SUM_LANES]);
+                let (mut rs, mut is) = ([F::ZERO; SUM_LANES], [0u32; SUM_LANES]);
+                let m = n - a;
+                xs[..m].copy_from_slice(&x[a..n]);
+                ys[..m].copy_from_slice(&y[a..n]);
+                rs[..m].copy_from_slice(&radii[a..n]);
+                is[..m].copy_from_slice(&ids[a..n]);
+                self.add_chunks::<SUM_LANES>(&xs, &ys, &rs, &is, a as u32, &body);
+                a += SUM_LANES;
             }
-            self.near += block.near;
-            self.overlaps += block.later;
-            j += m;
         }
     }
 
-    /// Adds the term of one listed candidate at offset `(dx, dy)` whose radii sum to `rr`
-    /// (not the body itself), as [`Push::add_run`] adds it. `later` says whether it comes
-    /// after the body in the index, `lower` whether the body's id is the lower (asked only for
-    /// centres exactly on top of each other, so the candidate's id is rarely read).
+    /// Adds to each lane the terms on `body` of the candidates in sorted places
+    /// `first + k · SUM_LANES + lane` (`W / SUM_LANES` chunks, in order), centred at `xs`,
+    /// `ys`, with radii `rs` and ids `is`, of those in the body's run that are not the body.
+    /// Every lane is computed alike, with selects for branches, so the loops vectorise.
     #[inline(always)]
-    fn add_listed(&mut self, dx: F, dy: F, rr: F, later: bool, lower: impl FnOnce() -> bool) {
-        let (tx, ty, near, apart) = term(dx, dy, rr);
-        self.near += u32::from(near);
-        self.overlaps += u32::from(near & later);
-        self.sx += if apart { tx } else { F::ZERO };
-        self.sy += if apart { ty } else { F::ZERO };
-        if near & !apart {
-            self.sx += parting(lower(), rr);
+    fn add_chunks<const W: usize>(
+        &mut self,
+        xs: &[F; W],
+        ys: &[F; W],
+        rs: &[F; W],
+        is: &[u32; W],
+        first: u32,
+        body: &Body<F>,
+    ) {
+        let (mut dx, mut dy) = ([F::ZERO; W], [F::ZERO; W]);
+        for l in 0..W {
+            dx[l] = xs[l] - body.p[0];
+            dy[l] = ys[l] - body.p[1];
+        }
+        if let Some((size, half_size)) = body.torus {
+            for l in 0..W {
+                dx[l] = near_image_select(dx[l], size[0], half_size[0]);
+                dy[l] = near_image_select(dy[l], size[1], half_size[1]);
+            }
+        }
+        let (lo, hi) = body.run;
+        let (mut tx, mut ty) = ([F::ZERO; W], [F::ZERO; W]);
+        let (mut near, mut later) = ([0u32; W], [0u32; W]);
+        for l in 0..W {
+            let rr = body.r + rs[l];
+            let (px, py, touch, apart) = term(dx[l], dy[l], rr);
+            let j = first + l as u32;
+            let touch = touch & (j >= lo) & (j < hi) & (j != body.slot);
+            let coincident = parting(body.id < is[l], rr);
+            tx[l] = if touch & apart {
+                px
+            } else if touch {
+                coincident
+            } else {
+                F::ZERO
+            };
+            ty[l] = if touch & apart { py } else { F::ZERO };
+            near[l] = u32::from(touch);
+            later[l] = u32::from(touch & (j > body.slot));
+        }
+        for c in 0..W / SUM_LANES {
+            for l in 0..SUM_LANES {
+                let k = c * SUM_LANES + l;
+                self.sx[l] += tx[k];
+                self.sy[l] += ty[k];
+                self.near[l] += near[k];
+                self.later[l] += later[k];
+            }
         }
     }
+
+    /// Adds the term of one listed candidate in sorted place `j`, at offset `(dx, dy)`,
+    /// whose radii sum to `rr` (not the body itself), as [`Push::add_run`] adds it. `later`
+    /// says whether it comes after the body in the index, `lower` whether the body's id is
+    /// the lower (asked only for centres exactly on top of each other, so the candidate's id
+    /// is rarely read).
+    #[inline(always)]
+    fn add_listed(
+        &mut self,
+        j: usize,
+        dx: F,
+        dy: F,
+        rr: F,
+        later: bool,
+        lower: impl FnOnce() -> bool,
+    ) {
+        let (tx, ty, near, apart) = term(dx, dy, rr);
+        let l = j % SUM_LANES;
+        self.near[l] += u32::from(near);
+        self.later[l] += u32::from(near & later);
+        self.sx[l] += if apart { tx } else { F::ZERO };
+        self.sy[l] += if apart { ty } else { F::ZERO };
+        if near & !apart {
+            self.sx[l] += parting(lower(), rr);
+        }
+    }
+}
+
+/// `W` values of `v` from place `a`.
+#[inline(always)]
+fn cut<const W: usize, T: Copy + Default>(v: &[T], a: usize) -> [T; W] {
+    v[a..a + W].try_into().unwrap()
+}
+
+/// The body a query's terms act on.
+struct Body<F> {
+    /// Centre, radius, id and sorted place.
+    p: [F; 2],
+    r: F,
+    id: u32,
+    slot: u32,
+    /// The sorted places of the run of candidates being added.
+    run: (u32, u32),
+    /// The world's size and half size on a torus.
+    torus: Option<([F; 2], [F; 2])>,
 }
 
 /// The push on a body from another at offset `(dx, dy)` whose radii sum to `rr`, computed
@@ -176,75 +308,13 @@ fn parting<F: Real>(lower: bool, rr: F) -> F {
     (if lower { -half } else { half }) * rr
 }
 
-/// Candidates whose terms [`Push::add_run`] computes side by side.
-const BLOCK: usize = 16;
-
-/// The terms of a block of candidates on one body, and how many touch it.
-struct BlockTerms<F> {
-    tx: [F; BLOCK],
-    ty: [F; BLOCK],
-    /// Candidates touching the body.
-    near: u32,
-    /// Those of them after it in the index.
-    later: u32,
-}
-
-/// The terms on the body in sorted place `i` (id `own`, radius `ri`, centre `p`) of the
-/// candidates centred at `xs`, `ys` with radii `rs` and ids `is`, the first in sorted place
-/// `first`: zero where one does not touch the body or is the body. Every lane is computed
-/// alike, with selects for branches, so the loop vectorises.
+/// [`near_image`] as selects, bit for bit: `d − 0` and `d + (−0)` are `d`, whatever its
+/// sign, so the branch that is not taken changes nothing.
 #[inline(always)]
-#[expect(clippy::too_many_arguments, reason = "a block's columns and the body")]
-fn block_terms<F: Real>(
-    xs: &[F; BLOCK],
-    ys: &[F; BLOCK],
-    rs: &[F; BLOCK],
-    is: &[u32; BLOCK],
-    first: usize,
-    i: usize,
-    own: u32,
-    ri: F,
-    p: [F; 2],
-    torus: Option<([F; 2], [F; 2])>,
-) -> BlockTerms<F> {
-    let (mut dx, mut dy) = ([F::ZERO; BLOCK], [F::ZERO; BLOCK]);
-    for l in 0..BLOCK {
-        dx[l] = xs[l] - p[0];
-        dy[l] = ys[l] - p[1];
-    }
-    if let Some((size, half_size)) = torus {
-        for l in 0..BLOCK {
-            dx[l] = near_image(dx[l], size[0], half_size[0]);
-            dy[l] = near_image(dy[l], size[1], half_size[1]);
-        }
-    }
-    let mut out = BlockTerms {
-        tx: [F::ZERO; BLOCK],
-        ty: [F::ZERO; BLOCK],
-        near: 0,
-        later: 0,
-    };
-    let (mut near, mut later) = ([0u32; BLOCK], [0u32; BLOCK]);
-    for l in 0..BLOCK {
-        let rr = ri + rs[l];
-        let (px, py, touch, apart) = term(dx[l], dy[l], rr);
-        let j = first + l;
-        let touch = touch & (j != i);
-        let coincident = parting(own < is[l], rr);
-        out.tx[l] = if touch & apart {
-            px
-        } else if touch {
-            coincident
-        } else {
-            F::ZERO
-        };
-        out.ty[l] = if touch & apart { py } else { F::ZERO };
-        near[l] = u32::from(touch);
-        later[l] = u32::from(touch & (j > i));
-    }
-    out.near = near.iter().sum();
-    out.later = later.iter().sum();
-    out
+fn near_image_select<F: Real>(d: F, period: F, half: F) -> F {
+    let down = if d > half { period } else { F::ZERO };
+    let up = if d < -half { period } else { -F::ZERO };
+    (d - down) + up
 }
 
 /// Runs the vehicles' contact rounds on the bodies in `scratch.bodies`, leaving the centres
@@ -359,19 +429,16 @@ pub(super) fn contact_rounds<F: Real>(
                         let i = first + k;
                         let p = p_of(x, y, i);
                         let ri = radii[i];
-                        let mut push = Push {
-                            sx: F::ZERO,
-                            sy: F::ZERO,
-                            overlaps: 0,
-                            near: 0,
-                        };
+                        let mut push = Push::new();
                         if list.used {
                             let mine =
                                 &list.items[list.start[k] as usize..list.start[k + 1] as usize];
                             for &j in mine {
                                 let j = j as usize;
                                 let (dx, dy) = index.offset_in(x, y, j, p);
-                                push.add_listed(dx, dy, ri + radii[j], j > i, || ids[i] < ids[j]);
+                                push.add_listed(j, dx, dy, ri + radii[j], j > i, || {
+                                    ids[i] < ids[j]
+                                });
                             }
                             sums.seen += mine.len() as u64;
                         } else {
@@ -393,11 +460,13 @@ pub(super) fn contact_rounds<F: Real>(
                                 },
                             );
                         }
-                        sums.near += u64::from(push.near);
-                        sums.overlaps += u64::from(push.overlaps);
+                        let (near, later) = push.counts();
+                        sums.near += u64::from(near);
+                        sums.overlaps += u64::from(later);
                         // Obstacles and walls hold in every round, so that bodies pressed against
                         // them push back on the others.
-                        let q = [p[0] + push.sx, p[1] + push.sy];
+                        let (sx, sy) = push.total();
+                        let q = [p[0] + sx, p[1] + sy];
                         let (q, touched) = if holds { model.hold(q, ri) } else { (q, false) };
                         sums.touched += u64::from(touched);
                         xn[k] = q[0];
@@ -583,7 +652,7 @@ impl<F: Real> BodyScratch<F> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bounds::{Boundary, WorldBounds};
+    use crate::bounds::{Boundary, WorldBounds, near_image};
     use crate::config::{BodySettings, ContactSettings, VehicleKinds, VehicleParams};
     use glam::DVec2;
 
@@ -667,6 +736,55 @@ mod tests {
             assert_eq!((c.pairs, c.touching), (b.pairs, b.touching));
         }
         listed
+    }
+
+    /// The select form of the minimum image gives `near_image`'s bits, signed zeros and
+    /// both edges included.
+    #[test]
+    fn near_image_as_selects_is_near_image() {
+        let (period, half) = (3.0f64, 1.5f64);
+        for d in [
+            0.0, -0.0, 1.0, -1.0, 1.5, -1.5, 1.5000001, -1.5000001, 2.9, -2.9, 1e-300,
+        ] {
+            let (a, b) = (
+                near_image(d, period, half),
+                near_image_select(d, period, half),
+            );
+            assert_eq!(a.to_bits(), b.to_bits(), "{d}");
+            let (a, b) = (
+                near_image(d as f32, 3.0, 1.5),
+                near_image_select(d as f32, 3.0, 1.5),
+            );
+            assert_eq!(a.to_bits(), b.to_bits(), "{d} f32");
+        }
+    }
+
+    /// Two centres exactly on top of each other part along x, the lower id to −x, each by
+    /// half the sum of the radii, with lists and with queries on every SIMD path.
+    #[test]
+    fn centres_on_top_of_each_other_part_along_x_by_id() {
+        let ways = SimdPath::supported().into_iter().map(|simd| (false, simd));
+        for (listed, simd) in std::iter::once((true, SimdPath::detect())).chain(ways) {
+            let (model, mut scratch) = crowd(false);
+            let r = model.radius[0];
+            let b = &mut scratch.bodies;
+            b.clear();
+            for (x, y, id) in [(5.0, 5.0, 9), (5.0, 5.0, 4), (1.0, 1.0, 0)] {
+                b.x.push(x);
+                b.y.push(y);
+                b.radius.push(r);
+                b.id.push(id);
+            }
+            let totals = contact_rounds(&model, 6, listed, &mut scratch, false, simd);
+            let at = |g: usize| {
+                let s = scratch.slot[g] as usize;
+                (scratch.x[s], scratch.y[s])
+            };
+            assert_eq!(at(1), (5.0 - r, 5.0), "{listed} {simd:?}");
+            assert_eq!(at(0), (5.0 + r, 5.0), "{listed} {simd:?}");
+            assert_eq!(at(2), (1.0, 1.0), "{listed} {simd:?}");
+            assert_eq!(totals.pairs, 1);
+        }
     }
 
     /// Lists kept over several rounds, while pushes bring new pairs into contact, give the
