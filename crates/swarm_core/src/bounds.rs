@@ -89,15 +89,15 @@ pub(crate) fn min_image<F: Real>(d: F, period: F) -> F {
 /// vehicles stay in it): one period off or on, and no division. It gives [`min_image`]'s bits
 /// except within an ulp of half a period, where the two images are equally near and
 /// [`min_image`]'s rounded quotient may pick the other.
+///
+/// Written as selects, so that loops over lanes vectorise: `d − 0` and `d + (−0)` are `d`
+/// whatever its sign, so the image not taken changes nothing, and the bits are those of
+/// subtracting or adding a period only where `d` is past half of one.
 #[inline(always)]
 pub(crate) fn near_image<F: Real>(d: F, period: F, half: F) -> F {
-    if d > half {
-        d - period
-    } else if d < -half {
-        d + period
-    } else {
-        d
-    }
+    let down = if d > half { period } else { F::ZERO };
+    let up = if d < -half { period } else { -F::ZERO };
+    (d - down) + up
 }
 
 /// Wraps `x` into `[min, max)`.
@@ -143,6 +143,40 @@ mod tests {
     use super::*;
 
     use crate::testing::world as bounds;
+
+    /// The minimum image as selects gives the bits of one period off or on where `d` is past
+    /// half of one, and of `d` itself elsewhere: signed zeros and both edges included.
+    #[test]
+    fn near_image_subtracts_or_adds_a_period_only_past_half_of_one() {
+        fn branches<F: Real>(d: F, period: F, half: F) -> F {
+            if d > half {
+                d - period
+            } else if d < -half {
+                d + period
+            } else {
+                d
+            }
+        }
+        for d in [
+            0.0,
+            -0.0,
+            1.0,
+            -1.0,
+            1.5,
+            -1.5,
+            1.500_000_1,
+            -1.500_000_1,
+            2.9,
+            -2.9,
+            1e-300,
+        ] {
+            let (a, b): (f64, f64) = (near_image(d, 3.0, 1.5), branches(d, 3.0, 1.5));
+            assert_eq!(a.to_bits(), b.to_bits(), "{d}");
+            let d = d as f32;
+            let (a, b): (f32, f32) = (near_image(d, 3.0, 1.5), branches(d, 3.0, 1.5));
+            assert_eq!(a.to_bits(), b.to_bits(), "{d} f32");
+        }
+    }
 
     #[test]
     fn the_fast_torus_wrap_gives_the_bits_of_rem_euclid() {

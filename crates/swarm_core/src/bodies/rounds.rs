@@ -30,6 +30,7 @@
 
 use super::index::{IndexWorld, NeighbourIndex};
 use super::{BodyModel, BodyScratch, fill};
+use crate::bounds::near_image;
 use crate::lanes::{Real, SimdPath, dispatch};
 
 /// Bodies per part of a round's parallel pass, and of the candidate lists.
@@ -163,20 +164,11 @@ impl<F: Real> Push<F> {
                 let (xs, ys, rs, is) = (cut::<TWO, _>(x, a), cut(y, a), cut(radii, a), cut(ids, a));
                 self.add_chunks::<TWO>(&xs, &ys, &rs, &is, a as u32, &body);
                 a += TWO;
-            } else if a + SUM_LANES <= n {
-                let (xs, ys, rs, is) = (cut(x, a), cut(y, a), cut(radii, a), cut(ids, a));
-                self.add_chunks::<SUM_LANES>(&xs, &ys, &rs, &is, a as u32, &body);
-                a += SUM_LANES;
             } else {
-                // The last chunk of the arrays, padded with bodies infinitely far away.
+                // One chunk; the last of the arrays is padded with bodies infinitely far away.
                 let far = F::from_f64(f64::INFINITY);
-                let (mut xs, mut ys) = ([far; SUM_LANES], [far; SUM_LANES]);
-                let (mut rs, mut is) = ([F::ZERO; SUM_LANES], [0u32; SUM_LANES]);
-                let m = n - a;
-                xs[..m].copy_from_slice(&x[a..n]);
-                ys[..m].copy_from_slice(&y[a..n]);
-                rs[..m].copy_from_slice(&radii[a..n]);
-                is[..m].copy_from_slice(&ids[a..n]);
+                let (xs, ys) = (lanes(x, a, far), lanes(y, a, far));
+                let (rs, is) = (lanes(radii, a, F::ZERO), lanes(ids, a, 0));
                 self.add_chunks::<SUM_LANES>(&xs, &ys, &rs, &is, a as u32, &body);
                 a += SUM_LANES;
             }
@@ -204,8 +196,8 @@ impl<F: Real> Push<F> {
         }
         if let Some((size, half_size)) = body.torus {
             for l in 0..W {
-                dx[l] = near_image_select(dx[l], size[0], half_size[0]);
-                dy[l] = near_image_select(dy[l], size[1], half_size[1]);
+                dx[l] = near_image(dx[l], size[0], half_size[0]);
+                dy[l] = near_image(dy[l], size[1], half_size[1]);
             }
         }
         let (lo, hi) = body.run;
@@ -268,8 +260,19 @@ impl<F: Real> Push<F> {
 
 /// `W` values of `v` from place `a`.
 #[inline(always)]
-fn cut<const W: usize, T: Copy + Default>(v: &[T], a: usize) -> [T; W] {
+fn cut<const W: usize, T: Copy>(v: &[T], a: usize) -> [T; W] {
     v[a..a + W].try_into().unwrap()
+}
+
+/// `W` values of `v` from place `a`, those past its end being `pad`.
+#[inline(always)]
+fn lanes<const W: usize, T: Copy>(v: &[T], a: usize, pad: T) -> [T; W] {
+    if a + W <= v.len() {
+        return cut(v, a);
+    }
+    let mut out = [pad; W];
+    out[..v.len() - a].copy_from_slice(&v[a..]);
+    out
 }
 
 /// The body a query's terms act on.
@@ -306,15 +309,6 @@ fn term<F: Real>(dx: F, dy: F, rr: F) -> (F, F, bool, bool) {
 fn parting<F: Real>(lower: bool, rr: F) -> F {
     let half = F::from_f64(0.5);
     (if lower { -half } else { half }) * rr
-}
-
-/// [`near_image`] as selects, bit for bit: `d − 0` and `d + (−0)` are `d`, whatever its
-/// sign, so the branch that is not taken changes nothing.
-#[inline(always)]
-fn near_image_select<F: Real>(d: F, period: F, half: F) -> F {
-    let down = if d > half { period } else { F::ZERO };
-    let up = if d < -half { period } else { -F::ZERO };
-    (d - down) + up
 }
 
 /// Runs the vehicles' contact rounds on the bodies in `scratch.bodies`, leaving the centres
@@ -652,7 +646,7 @@ impl<F: Real> BodyScratch<F> {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bounds::{Boundary, WorldBounds, near_image};
+    use crate::bounds::{Boundary, WorldBounds};
     use crate::config::{BodySettings, ContactSettings, VehicleKinds, VehicleParams};
     use glam::DVec2;
 
@@ -736,27 +730,6 @@ mod tests {
             assert_eq!((c.pairs, c.touching), (b.pairs, b.touching));
         }
         listed
-    }
-
-    /// The select form of the minimum image gives `near_image`'s bits, signed zeros and
-    /// both edges included.
-    #[test]
-    fn near_image_as_selects_is_near_image() {
-        let (period, half) = (3.0f64, 1.5f64);
-        for d in [
-            0.0, -0.0, 1.0, -1.0, 1.5, -1.5, 1.5000001, -1.5000001, 2.9, -2.9, 1e-300,
-        ] {
-            let (a, b) = (
-                near_image(d, period, half),
-                near_image_select(d, period, half),
-            );
-            assert_eq!(a.to_bits(), b.to_bits(), "{d}");
-            let (a, b) = (
-                near_image(d as f32, 3.0, 1.5),
-                near_image_select(d as f32, 3.0, 1.5),
-            );
-            assert_eq!(a.to_bits(), b.to_bits(), "{d} f32");
-        }
     }
 
     /// Two centres exactly on top of each other part along x, the lower id to −x, each by
