@@ -27,6 +27,10 @@ pub struct NeighbourIndex<F: Real> {
     dims: [usize; 2],
     /// `(size, half size)` of the world on a torus.
     torus: Option<([F; 2], [F; 2])>,
+    /// On a torus, whether every indexed centre lies within half a cell of the period, so
+    /// that the bodies in cells clear of the grid's edge cells were indexed in those cells'
+    /// own period: see [`NeighbourIndex::image_for`].
+    inside: bool,
     /// Where each cell's bodies start in the sorted arrays; one more entry than cells.
     start: Vec<u32>,
     x: Vec<F>,
@@ -55,6 +59,7 @@ impl<F: Real> Default for NeighbourIndex<F> {
             inverse: [1.0; 2],
             dims: [1, 1],
             torus: None,
+            inside: false,
             start: vec![0, 0],
             x: Vec::new(),
             y: Vec::new(),
@@ -300,6 +305,24 @@ impl<F: Real> NeighbourIndex<F> {
             let half = F::from_f64(0.5);
             (world.size, [half * world.size[0], half * world.size[1]])
         });
+        self.inside = world.torus && {
+            let margin = cells.map(|c| F::from_f64(0.5) * c);
+            let lo = [origin[0] - margin[0], origin[1] - margin[1]];
+            let hi = [
+                origin[0] + extent[0] + margin[0],
+                origin[1] + extent[1] + margin[1],
+            ];
+            let mut parts = vec![false; n.div_ceil(PART)];
+            fill(parallel, &mut parts, 1, |c, within| {
+                let range = c * PART..((c + 1) * PART).min(n);
+                let (x, y) = (&bodies.x[range.clone()], &bodies.y[range]);
+                // NaN is outside.
+                *within = x.iter().zip(y).fold(true, |all, (&x, &y)| {
+                    all & (x >= lo[0]) & (x <= hi[0]) & (y >= lo[1]) & (y <= hi[1])
+                });
+            });
+            parts.iter().all(|&within| within)
+        };
         // Counting sort by cell, in the order given.
         let n_cells = dims[0] * dims[1];
         self.start.clear();
@@ -450,12 +473,39 @@ impl<F: Real> NeighbourIndex<F> {
     /// The offset from `p` to `(x[j], y[j])`, at its nearest image on a torus.
     #[inline(always)]
     pub(crate) fn offset_in(&self, x: &[F], y: &[F], j: usize, p: [F; 2]) -> (F, F) {
-        let (mut dx, mut dy) = (x[j] - p[0], y[j] - p[1]);
-        if let Some((size, half)) = self.torus {
-            dx = near_image(dx, size[0], half[0]);
-            dy = near_image(dy, size[1], half[1]);
+        image_offset(x[j] - p[0], y[j] - p[1], self.torus)
+    }
+
+    /// What a query from `p` within `reach` needs for the minimum images of its offsets:
+    /// the world's size and half size, or `None` where every offset is its own minimum
+    /// image, so that [`image_offset`] with it gives [`NeighbourIndex::offset_in`]'s bits.
+    ///
+    /// `None` off a torus, and on one where the query's cells lie clear of the grid's edge
+    /// rows and columns, once every centre was indexed within half a cell of the period. A
+    /// body in such a cell was then indexed in it (a centre that wrapped into a cell lies in
+    /// an edge cell), less than half a period less half a cell from `p` along each axis: it
+    /// is within a cell of `p ± reach`, and the query's cells span at most the period less
+    /// two cells. So while bodies stay within a quarter of a cell of where they were indexed
+    /// (as the contact rounds keep them between rebuilds), every offset is less than half a
+    /// period, where the minimum image adds or subtracts nothing.
+    #[inline(always)]
+    pub(crate) fn image_for(&self, p: [F; 2], reach: F) -> Option<([F; 2], [F; 2])> {
+        let torus = self.torus?;
+        if !self.inside {
+            return Some(torus);
         }
-        (dx, dy)
+        let clear = |k: usize| {
+            let (a, b) = (
+                self.coordinate(p[k] - reach, k),
+                self.coordinate(p[k] + reach, k),
+            );
+            a >= 1 && b <= self.dims[k] as i64 - 2
+        };
+        if clear(0) && clear(1) {
+            None
+        } else {
+            Some(torus)
+        }
     }
 
     /// Appends to `out`, in query order, the sorted place of every body whose centre is
@@ -464,9 +514,11 @@ impl<F: Real> NeighbourIndex<F> {
     pub(crate) fn collect_near(&self, p: [F; 2], reach: F, own: u32, out: &mut Vec<u32>) {
         let within = reach * F::from_f64(1.0 + 1e-4) + F::from_f64(1e-12);
         let within2 = within * within;
+        let image = self.image_for(p, within);
         self.for_each_range(p, within, &mut |lo, hi| {
             for (k, &id) in self.id[lo..hi].iter().enumerate() {
-                let (dx, dy) = self.offset(lo + k, p);
+                let j = lo + k;
+                let (dx, dy) = image_offset(self.x[j] - p[0], self.y[j] - p[1], image);
                 if dx * dx + dy * dy <= within2 && id != own {
                     out.push((lo + k) as u32);
                 }
@@ -481,12 +533,6 @@ impl<F: Real> NeighbourIndex<F> {
         self.offset_in(&self.x, &self.y, j, p)
     }
 
-    /// The world's size and half size on a torus, for minimum images.
-    #[inline]
-    pub(crate) fn torus(&self) -> Option<([F; 2], [F; 2])> {
-        self.torus
-    }
-
     /// The sorted centres, x and y.
     pub(crate) fn centres(&self) -> (&[F], &[F]) {
         (&self.x, &self.y)
@@ -495,6 +541,18 @@ impl<F: Real> NeighbourIndex<F> {
     /// The sorted radii and ids.
     pub(crate) fn radii_ids(&self) -> (&[F], &[u32]) {
         (&self.radius, &self.id)
+    }
+}
+
+/// The offset `(dx, dy)` at its nearest image on a torus of `(size, half size)` `image`.
+#[inline(always)]
+pub(crate) fn image_offset<F: Real>(dx: F, dy: F, image: Option<([F; 2], [F; 2])>) -> (F, F) {
+    match image {
+        Some((size, half)) => (
+            near_image(dx, size[0], half[0]),
+            near_image(dy, size[1], half[1]),
+        ),
+        None => (dx, dy),
     }
 }
 
@@ -509,6 +567,68 @@ mod tests {
             radius: vec![0.05; points.len()],
             id: (0..points.len() as u32).rev().collect(),
         }
+    }
+
+    /// Where [`NeighbourIndex::image_for`] says a query needs no minimum image, every body
+    /// of its runs, moved up to a quarter of a cell from where it was indexed, is its own
+    /// minimum image, bit for bit; near the edges, and once a centre was indexed far outside
+    /// the period, it asks for images.
+    #[test]
+    fn queries_clear_of_the_edges_need_no_minimum_image() {
+        let mut next = crate::testing::uniform(0x0bad_cafe_f00d_1234u64);
+        // Some centres a little outside the period, as contact rounds leave them.
+        let mut points: Vec<(f64, f64)> = (0..2000)
+            .map(|_| (next() * 2.1 - 0.05, next() * 2.1 - 0.05))
+            .collect();
+        let world = IndexWorld {
+            min: [0.0, 0.0],
+            size: [2.0, 2.0],
+            torus: true,
+            cell: 0.0,
+        };
+        let mut index = NeighbourIndex::<f64>::default();
+        index.build(&bodies(&points), world, false);
+        let quarter = 0.25 * index.cell_size()[0];
+        let (x, y) = index.centres();
+        let moved: Vec<(f64, f64)> = x
+            .iter()
+            .zip(y)
+            .map(|(&x, &y)| {
+                let (a, b) = (next() * 2.0 - 1.0, next() * 2.0 - 1.0);
+                (x + quarter * a, y + quarter * b)
+            })
+            .collect();
+        let (size, half) = ([2.0, 2.0], [1.0, 1.0]);
+        let (mut plain, mut imaged) = (0, 0);
+        for i in 0..points.len() {
+            let p = [moved[i].0, moved[i].1];
+            let reach = [0.05, 0.15, 0.4, 0.75][i % 4];
+            match index.image_for(p, reach) {
+                Some(image) => {
+                    assert_eq!(image, (size, half));
+                    imaged += 1;
+                }
+                None => {
+                    plain += 1;
+                    index.for_each_range(p, reach, |lo, hi| {
+                        for &(qx, qy) in &moved[lo..hi] {
+                            for (d, k) in [(qx - p[0], 0), (qy - p[1], 1)] {
+                                let image = near_image(d, size[k], half[k]);
+                                assert_eq!(image.to_bits(), d.to_bits(), "{p:?} {d}");
+                            }
+                        }
+                    });
+                }
+            }
+        }
+        assert!(
+            plain > 600 && imaged > 100,
+            "{plain} plain, {imaged} imaged"
+        );
+        // One centre indexed a period away: any cell may hold a wrapped centre.
+        points[7] = (3.5, 1.0);
+        index.build(&bodies(&points), world, false);
+        assert!((0..100).all(|i| index.image_for(index.position(i), 0.05).is_some()));
     }
 
     /// Every pair within `reach` is found, on a torus and in the open, whatever the order,

@@ -28,7 +28,7 @@
 //! compute the same terms from the same bits as in the last round and stay where it is, so
 //! skipping it changes no bit either; a round that moves no body ends the rounds.
 
-use super::index::{IndexWorld, NeighbourIndex};
+use super::index::{IndexWorld, NeighbourIndex, image_offset};
 use super::{BodyModel, BodyScratch, fill};
 use crate::bounds::near_image;
 use crate::lanes::{Real, SimdPath, dispatch};
@@ -136,7 +136,7 @@ impl<F: Real> Push<F> {
     #[expect(clippy::too_many_arguments, reason = "the columns of the index")]
     fn add_run(
         &mut self,
-        index: &NeighbourIndex<F>,
+        image: Option<([F; 2], [F; 2])>,
         x: &[F],
         y: &[F],
         radii: &[F],
@@ -153,7 +153,7 @@ impl<F: Real> Push<F> {
             // narrow as f32 ones.
             slot: i as u32,
             run: (run.start as u32, run.end as u32),
-            torus: index.torus(),
+            image,
         };
         let n = x.len();
         let mut a = run.start - run.start % SUM_LANES;
@@ -161,40 +161,66 @@ impl<F: Real> Push<F> {
             if a + 2 * SUM_LANES <= n && a + SUM_LANES < run.end {
                 // Two chunks at once, whose terms are computed side by side.
                 const TWO: usize = 2 * SUM_LANES;
-                let (xs, ys, rs, is) = (cut::<TWO, _>(x, a), cut(y, a), cut(radii, a), cut(ids, a));
-                self.add_chunks::<TWO>(&xs, &ys, &rs, &is, a as u32, &body);
+                let chunk = Chunk::<F, TWO> {
+                    x: cut(x, a),
+                    y: cut(y, a),
+                    r: cut(radii, a),
+                    id: cut(ids, a),
+                };
+                self.add_chunks(&chunk, a as u32, &body);
                 a += TWO;
             } else {
                 // One chunk; the last of the arrays is padded with bodies infinitely far away.
                 let far = F::from_f64(f64::INFINITY);
-                let (xs, ys) = (lanes(x, a, far), lanes(y, a, far));
-                let (rs, is) = (lanes(radii, a, F::ZERO), lanes(ids, a, 0));
-                self.add_chunks::<SUM_LANES>(&xs, &ys, &rs, &is, a as u32, &body);
+                let chunk = Chunk::<F, SUM_LANES> {
+                    x: lanes(x, a, far),
+                    y: lanes(y, a, far),
+                    r: lanes(radii, a, F::ZERO),
+                    id: lanes(ids, a, 0),
+                };
+                self.add_chunks(&chunk, a as u32, &body);
                 a += SUM_LANES;
             }
         }
     }
 
     /// Adds to each lane the terms on `body` of the candidates in sorted places
-    /// `first + k · SUM_LANES + lane` (`W / SUM_LANES` chunks, in order), centred at `xs`,
-    /// `ys`, with radii `rs` and ids `is`, of those in the body's run that are not the body.
+    /// `first + k · SUM_LANES + lane` (`W / SUM_LANES` chunks, in order), those of `chunk`,
+    /// of those in the body's run that are not the body.
     /// Every lane is computed alike, with selects for branches, so the loops vectorise.
     #[inline(always)]
-    fn add_chunks<const W: usize>(
+    fn add_chunks<const W: usize>(&mut self, chunk: &Chunk<F, W>, first: u32, body: &Body<F>) {
+        let (lo, hi) = body.run;
+        let (a, b) = (first, first + W as u32);
+        // Most chunks of a run lie inside it and leave the body out: they need no masks.
+        if a >= lo && b <= hi && !(a <= body.slot && body.slot < b) {
+            self.add_lanes::<W, false>(chunk, first, body);
+        } else {
+            self.add_lanes::<W, true>(chunk, first, body);
+        }
+    }
+
+    /// [`Push::add_chunks`] for a chunk that may reach outside the body's run or hold the
+    /// body (`MASKED`), or lies inside the run and leaves the body out.
+    #[inline(always)]
+    fn add_lanes<const W: usize, const MASKED: bool>(
         &mut self,
-        xs: &[F; W],
-        ys: &[F; W],
-        rs: &[F; W],
-        is: &[u32; W],
+        chunk: &Chunk<F, W>,
         first: u32,
         body: &Body<F>,
     ) {
+        let Chunk {
+            x: xs,
+            y: ys,
+            r: rs,
+            id: is,
+        } = chunk;
         let (mut dx, mut dy) = ([F::ZERO; W], [F::ZERO; W]);
         for l in 0..W {
             dx[l] = xs[l] - body.p[0];
             dy[l] = ys[l] - body.p[1];
         }
-        if let Some((size, half_size)) = body.torus {
+        if let Some((size, half_size)) = body.image {
             for l in 0..W {
                 dx[l] = near_image(dx[l], size[0], half_size[0]);
                 dy[l] = near_image(dy[l], size[1], half_size[1]);
@@ -207,7 +233,11 @@ impl<F: Real> Push<F> {
             let rr = body.r + rs[l];
             let (px, py, touch, apart) = term(dx[l], dy[l], rr);
             let j = first + l as u32;
-            let touch = touch & (j >= lo) & (j < hi) & (j != body.slot);
+            let touch = if MASKED {
+                touch & (j >= lo) & (j < hi) & (j != body.slot)
+            } else {
+                touch
+            };
             let coincident = parting(body.id < is[l], rr);
             tx[l] = if touch & apart {
                 px
@@ -275,6 +305,14 @@ fn lanes<const W: usize, T: Copy>(v: &[T], a: usize, pad: T) -> [T; W] {
     out
 }
 
+/// The centres, radii and ids of `W` consecutive sorted places.
+struct Chunk<F, const W: usize> {
+    x: [F; W],
+    y: [F; W],
+    r: [F; W],
+    id: [u32; W],
+}
+
 /// The body a query's terms act on.
 struct Body<F> {
     /// Centre, radius, id and sorted place.
@@ -284,8 +322,9 @@ struct Body<F> {
     slot: u32,
     /// The sorted places of the run of candidates being added.
     run: (u32, u32),
-    /// The world's size and half size on a torus.
-    torus: Option<([F; 2], [F; 2])>,
+    /// The world's size and half size where the query's offsets need minimum images
+    /// ([`NeighbourIndex::image_for`]).
+    image: Option<([F; 2], [F; 2])>,
 }
 
 /// The push on a body from another at offset `(dx, dy)` whose radii sum to `rr`, computed
@@ -436,6 +475,7 @@ pub(super) fn contact_rounds<F: Real>(
                             }
                             sums.seen += mine.len() as u64;
                         } else {
+                            let image = index.image_for(p, ri + reach);
                             // Inlined, so that it is compiled for the dispatched width.
                             index.for_each_range(
                                 p,
@@ -445,7 +485,7 @@ pub(super) fn contact_rounds<F: Real>(
                                     // The sums in registers for the run; the closure's
                                     // captures are not.
                                     let mut run = push;
-                                    run.add_run(index, x, y, radii, ids, i, p, lo..hi);
+                                    run.add_run(image, x, y, radii, ids, i, p, lo..hi);
                                     push = run;
                                     // Every other body of the run (a body that has left its
                                     // cell may not be in any run of its own query).
@@ -601,11 +641,13 @@ fn build_part<F: Real>(
         let p = index.position(i);
         let ri = radii[i];
         let items = &mut list.items;
+        let image = index.image_for(p, ri + reach);
+        let (x, y) = index.centres();
         index.for_each_range(p, ri + reach, &mut |lo, hi| {
             sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
             for (k, &rj) in radii[lo..hi].iter().enumerate() {
                 let j = lo + k;
-                let (dx, dy) = index.offset(j, p);
+                let (dx, dy) = image_offset(x[j] - p[0], y[j] - p[1], image);
                 let rr = ri + rj + skin;
                 if dx * dx + dy * dy < rr * rr && j != i {
                     items.push(j as u32);
