@@ -520,7 +520,7 @@ impl<F: Real> NeighbourIndex<F> {
                 let j = lo + k;
                 let (dx, dy) = image_offset(self.x[j] - p[0], self.y[j] - p[1], image);
                 if dx * dx + dy * dy <= within2 && id != own {
-                    out.push((lo + k) as u32);
+                    out.push(j as u32);
                 }
             }
         });

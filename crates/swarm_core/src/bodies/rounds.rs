@@ -30,7 +30,6 @@
 
 use super::index::{IndexWorld, NeighbourIndex, image_offset};
 use super::{BodyModel, BodyScratch, fill};
-use crate::bounds::near_image;
 use crate::lanes::{Real, SimdPath, dispatch};
 
 /// Bodies per part of a round's parallel pass, and of the candidate lists.
@@ -220,10 +219,11 @@ impl<F: Real> Push<F> {
             dx[l] = xs[l] - body.p[0];
             dy[l] = ys[l] - body.p[1];
         }
-        if let Some((size, half_size)) = body.image {
+        // Outside the loop above, so that the lanes are computed without images where the
+        // query needs none.
+        if body.image.is_some() {
             for l in 0..W {
-                dx[l] = near_image(dx[l], size[0], half_size[0]);
-                dy[l] = near_image(dy[l], size[1], half_size[1]);
+                (dx[l], dy[l]) = image_offset(dx[l], dy[l], body.image);
             }
         }
         let (lo, hi) = body.run;
