@@ -54,6 +54,7 @@ use crate::config::{BodySettings, ContactSettings, VehicleKinds};
 use crate::lanes::{LANES, Real, SimdChoice};
 use crate::obstacles::{ObstacleShape, Prim};
 use crate::parallel::Parallelism;
+use std::sync::atomic::AtomicU64;
 
 /// A static obstacle's place in scenario order.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -544,17 +545,17 @@ pub(crate) struct BodyScratch<F: Real> {
     /// The centres of the contact rounds, in the index's sorted order.
     x: Vec<F>,
     y: Vec<F>,
-    /// The centres a round moves the bodies to, swapped with `x` and `y` after it.
+    /// The centres a round moves the bodies to, swapped with `x` and `y` after it; they
+    /// differ from `x` and `y` by the bodies the last round moved.
     xn: Vec<F>,
     yn: Vec<F>,
     /// The index's sorted place of each body of the contact query, by its place there.
     slot: Vec<u32>,
     /// The contact rounds' candidate lists, by part.
-    lists: Vec<rounds::PartList>,
-    /// Whether the last round moved each body (its centre's bits changed), in the index's
-    /// sorted order, and the same for the round under way.
-    moved: Vec<u8>,
-    moved_next: Vec<u8>,
+    lists: Vec<rounds::PartList<F>>,
+    /// One bit for each body, in the index's sorted order: whether a round computes it,
+    /// set by the round before; rounds read one and set the other in turn.
+    wake: [Vec<AtomicU64>; 2],
     /// Whether rounds skip the bodies at rest among bodies at rest; always, but for the
     /// tests that hold skipping to computing every body.
     skip_resting: bool,
@@ -571,8 +572,7 @@ impl<F: Real> Default for BodyScratch<F> {
             yn: Vec::new(),
             slot: Vec::new(),
             lists: Vec::new(),
-            moved: Vec::new(),
-            moved_next: Vec::new(),
+            wake: [Vec::new(), Vec::new()],
             skip_resting: true,
         }
     }

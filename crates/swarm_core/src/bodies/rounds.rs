@@ -23,14 +23,25 @@
 //! eight independent chains of additions per body, where one sum in candidate order made
 //! every addition wait for the last.
 //!
-//! A round computes only the bodies that the last round moved, or whose candidates it moved
-//! (every body in the first round and the first after a rebuild). Any other body would
-//! compute the same terms from the same bits as in the last round and stay where it is, so
-//! skipping it changes no bit either; a round that moves no body ends the rounds.
+//! The first round after a build computes every body, each from the list entries it has
+//! just built (a body's push takes only the entries that touch it: the others would add
+//! zeros). Later rounds compute only the bodies the round before woke: each body it moved
+//! wakes itself and every body in its list, or without lists every body in the cells of a
+//! query around it reaching `R_j + R_max + skin`. A body whose push a move can change
+//! touches the moved body where it was or where it is, so it is among those woken; any
+//! other body would compute the same terms from the same bits as in the last round and
+//! stay where it is, so skipping it changes no bit either, and a round that moves no body
+//! ends the rounds. The flags are one bit a body, one set read and cleared by a round while
+//! it sets the other. Nothing else a round does is done for every body: the two buffers of
+//! centres differ only by the bodies the last round moved, which a part copies across
+//! before its pass, and a part's farthest drift from where its bodies were indexed (which
+//! decides the rebuilds) is recounted over the part only when the body that was farthest
+//! moves. So the work of a later round follows the bodies it wakes, not the crowd.
 
 use super::index::{IndexWorld, NeighbourIndex, image_offset};
 use super::{BodyModel, BodyScratch, fill};
 use crate::lanes::{Real, SimdPath, dispatch};
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// Bodies per part of a round's parallel pass, and of the candidate lists.
 pub(super) const PART: usize = 4096;
@@ -39,9 +50,9 @@ pub(super) const PART: usize = 4096;
 /// the index each round instead, so lists never take more than this many `u32` a body.
 const MAX_LISTED: usize = 32;
 
-/// The candidate lists of one part of the bodies.
-#[derive(Debug, Default)]
-pub(super) struct PartList {
+/// The candidate lists of one part of the bodies, and what the rounds keep of the part.
+#[derive(Debug)]
+pub(super) struct PartList<F> {
     /// Where each body's candidates start in `items`; one more entry than bodies.
     start: Vec<u32>,
     /// Sorted places of the candidates, each body's in the index's order.
@@ -50,8 +61,32 @@ pub(super) struct PartList {
     used: bool,
     /// The places in the part of the bodies a round computes.
     active: Vec<u32>,
-    /// How many of the first `k` entries of `items` moved in the last round, by `k`.
-    upto: Vec<u32>,
+    /// The places in the part of the bodies the last round moved.
+    moves: Vec<u32>,
+    /// The largest squared distance a body of the part is from where it was indexed.
+    far: F,
+}
+
+impl<F: Real> Default for PartList<F> {
+    fn default() -> Self {
+        PartList {
+            start: Vec::new(),
+            items: Vec::new(),
+            used: false,
+            active: Vec::new(),
+            moves: Vec::new(),
+            far: F::ZERO,
+        }
+    }
+}
+
+impl<F: Real> PartList<F> {
+    /// The candidates of the body in place `k` of the part, where the part keeps lists.
+    #[inline(always)]
+    fn of(&self, k: usize) -> Option<&[u32]> {
+        self.used
+            .then(|| &self.items[self.start[k] as usize..self.start[k + 1] as usize])
+    }
 }
 
 /// What a part's pass counted.
@@ -386,21 +421,25 @@ pub(super) fn contact_rounds<F: Real>(
     let mut drift = F::ZERO;
     let mut fresh = true;
     // Whether every body is computed this round: the first, and the first after a rebuild
-    // (which renumbers the bodies, and with them the flags of the last round).
+    // (which renumbers the bodies, and with them the bodies the last round woke).
     let mut all = true;
     for round in 0..iterations {
         let cell = scratch.index.cell_size();
         let quarter = F::from_f64(0.25) * if cell[0] < cell[1] { cell[0] } else { cell[1] };
         if drift > quarter {
             scratch.rebuild(model.world, parallel);
+            scratch.start_rounds();
             drift = F::ZERO;
             fresh = true;
             all = true;
+        } else if round == 0 {
+            scratch.start_rounds();
         }
         // Lists hold pairs that close by up to twice a quarter cell, with room for rounding.
         let skin = F::from_f64(2.125) * quarter;
         let build_lists = listed && fresh;
         fresh = false;
+        let last = round + 1 == iterations;
         let BodyScratch {
             index,
             x,
@@ -408,122 +447,161 @@ pub(super) fn contact_rounds<F: Real>(
             xn,
             yn,
             lists,
-            moved,
-            moved_next,
+            wake,
             ..
         } = &mut *scratch;
-        xn.resize(n, F::ZERO);
-        yn.resize(n, F::ZERO);
-        moved.resize(n, 1);
-        moved_next.resize(n, 0);
-        let (index, x, y, moved) = (&*index, &x[..], &y[..], &moved[..]);
+        let (even, odd) = wake.split_at_mut(1);
+        let (woken, waking) = if round % 2 == 0 {
+            (&even[0][..], &odd[0][..])
+        } else {
+            (&odd[0][..], &even[0][..])
+        };
+        let (index, x, y) = (&*index, &x[..], &y[..]);
         let mut work: Vec<_> = xn
             .chunks_mut(PART)
             .zip(yn.chunks_mut(PART))
-            .zip(moved_next.chunks_mut(PART))
             .zip(lists.iter_mut())
-            .map(|(((xn, yn), moved_now), list)| (xn, yn, moved_now, list, PartTotals::default()))
+            .map(|((xn, yn), list)| (xn, yn, list, PartTotals::default()))
             .collect();
-        fill(
-            parallel,
-            &mut work,
-            1,
-            |c, (xn, yn, moved_now, list, sums)| {
-                dispatch!(simd, || {
-                    let first = c * PART;
-                    let len = xn.len();
-                    if build_lists {
-                        build_part(index, first, len, skin, list, sums);
+        fill(parallel, &mut work, 1, |c, (xn, yn, list, sums)| {
+            dispatch!(simd, || {
+                let first = c * PART;
+                let len = xn.len();
+                let reach = index.max_radius() + drift;
+                let (bx, by) = index.centres();
+                let (radii, ids) = index.radii_ids();
+                // `xn` holds the centres before the last round (the buffers swap after each):
+                // bring the bodies it moved up to date, and this buffer is `x` again.
+                let mut moves = std::mem::take(&mut list.moves);
+                for &k in &moves {
+                    let k = k as usize;
+                    xn[k] = x[first + k];
+                    yn[k] = y[first + k];
+                }
+                moves.clear();
+                // A body at rest among bodies at rest since the last round would be computed
+                // from the same bits as in it, and so stay where it is: only the bodies the
+                // last round woke are computed.
+                let mut active = std::mem::take(&mut list.active);
+                choose_active(woken, first, len, all, &mut active);
+                let farthest = list.far;
+                let (mut far, mut recount) = (farthest, false);
+                // Moves the body in place `k` of the part from `p` by its push, holds it
+                // against obstacles and walls (in every round, so that bodies pressed
+                // against them push back on the others), and notes it if it moved.
+                let mut settle = |k: usize, p: [F; 2], push: &Push<F>| {
+                    let i = first + k;
+                    let (near, later) = push.counts();
+                    sums.near += u64::from(near);
+                    sums.overlaps += u64::from(later);
+                    let (sx, sy) = push.total();
+                    let q = [p[0] + sx, p[1] + sy];
+                    let (q, touched) = if holds {
+                        model.hold(q, radii[i])
+                    } else {
+                        (q, false)
+                    };
+                    sums.touched += u64::from(touched);
+                    if q[0].same_bits(p[0]) & q[1].same_bits(p[1]) {
+                        return;
                     }
-                    let reach = index.max_radius() + drift;
-                    let (bx, by) = index.centres();
-                    let (radii, ids) = index.radii_ids();
-                    // A body at rest among bodies at rest since the last round would be computed
-                    // from the same bits as in it, and so stay where it is: only the others are
-                    // computed, listed first without a branch on each.
-                    xn.copy_from_slice(&x[first..first + len]);
-                    yn.copy_from_slice(&y[first..first + len]);
-                    moved_now.fill(0);
-                    let mut active = std::mem::take(&mut list.active);
-                    let m = choose_active(
+                    xn[k] = q[0];
+                    yn[k] = q[1];
+                    moves.push(k as u32);
+                    let b = [bx[i], by[i]];
+                    // The part's farthest drift, exactly: recounted only when a body that was
+                    // as far as the farthest moves (a NaN centre never drifts).
+                    recount |= distance2(p, b) >= farthest;
+                    let d2 = distance2(q, b);
+                    if d2 > far {
+                        far = d2;
+                    }
+                };
+                // A fresh round computes every body, each from the list entries it has just
+                // built, where lists are kept; from the first body past the cap, or without
+                // lists, by queries.
+                let mut from = 0;
+                if build_lists {
+                    let (used, built, seen) = build_part(
                         index,
-                        x,
-                        y,
-                        moved,
                         first,
                         len,
-                        all,
-                        reach,
-                        list,
-                        &mut active,
+                        skin,
+                        (&mut list.start, &mut list.items),
+                        |k, p, push| settle(k, p, push),
                     );
-                    for &k in &active[..m] {
-                        let k = k as usize;
-                        let i = first + k;
-                        let p = p_of(x, y, i);
-                        let ri = radii[i];
-                        let mut push = Push::new();
-                        if list.used {
-                            let mine =
-                                &list.items[list.start[k] as usize..list.start[k + 1] as usize];
-                            for &j in mine {
-                                let j = j as usize;
-                                let (dx, dy) = index.offset_in(x, y, j, p);
-                                push.add_listed(j, dx, dy, ri + radii[j], j > i, || {
-                                    ids[i] < ids[j]
-                                });
-                            }
-                            sums.seen += mine.len() as u64;
-                        } else {
-                            let image = index.image_for(p, ri + reach);
-                            // Inlined, so that it is compiled for the dispatched width.
-                            index.for_each_range(
-                                p,
-                                ri + reach,
-                                #[inline(always)]
-                                |lo, hi| {
-                                    // The sums in registers for the run; the closure's
-                                    // captures are not.
-                                    let mut run = push;
-                                    run.add_run(image, x, y, radii, ids, i, p, lo..hi);
-                                    push = run;
-                                    // Every other body of the run (a body that has left its
-                                    // cell may not be in any run of its own query).
-                                    sums.seen +=
-                                        (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
-                                },
-                            );
-                        }
-                        let (near, later) = push.counts();
-                        sums.near += u64::from(near);
-                        sums.overlaps += u64::from(later);
-                        // Obstacles and walls hold in every round, so that bodies pressed against
-                        // them push back on the others.
-                        let (sx, sy) = push.total();
-                        let q = [p[0] + sx, p[1] + sy];
-                        let (q, touched) = if holds { model.hold(q, ri) } else { (q, false) };
-                        sums.touched += u64::from(touched);
-                        xn[k] = q[0];
-                        yn[k] = q[1];
-                        let still = q[0].same_bits(p[0]) & q[1].same_bits(p[1]);
-                        moved_now[k] = u8::from(!still);
-                        sums.moved += u64::from(!still);
+                    (list.used, from) = (used, built);
+                    sums.seen += seen;
+                }
+                for &k in &active {
+                    let k = k as usize;
+                    if k < from {
+                        continue;
                     }
-                    list.active = active;
+                    let i = first + k;
+                    let p = p_of(x, y, i);
+                    let ri = radii[i];
+                    let mut push = Push::new();
+                    if let Some(mine) = list.of(k) {
+                        for &j in mine {
+                            let j = j as usize;
+                            let (dx, dy) = index.offset_in(x, y, j, p);
+                            push.add_listed(j, dx, dy, ri + radii[j], j > i, || ids[i] < ids[j]);
+                        }
+                        sums.seen += mine.len() as u64;
+                    } else {
+                        let image = index.image_for(p, ri + reach);
+                        // Inlined, so that it is compiled for the dispatched width.
+                        index.for_each_range(
+                            p,
+                            ri + reach,
+                            #[inline(always)]
+                            |lo, hi| {
+                                // The sums in registers for the run; the closure's captures
+                                // are not.
+                                let mut run = push;
+                                run.add_run(image, x, y, radii, ids, i, p, lo..hi);
+                                push = run;
+                                // Every other body of the run (a body that has left its cell
+                                // may not be in any run of its own query).
+                                sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                            },
+                        );
+                    }
+                    settle(k, p, &push);
+                }
+                list.active = active;
+                list.moves = moves;
+                // The last round wakes none.
+                let wakes = if last { &[][..] } else { &list.moves[..] };
+                for &k in wakes {
+                    let k = k as usize;
+                    wake_around(waking, index, first + k, list.of(k), skin);
+                }
+                if recount {
+                    far = F::ZERO;
                     for k in 0..len {
-                        let (dx, dy) = (xn[k] - bx[first + k], yn[k] - by[first + k]);
-                        let d2 = dx * dx + dy * dy;
-                        // A NaN centre (refused input aside, an overflow) never drifts.
-                        if d2 > sums.far {
-                            sums.far = d2;
+                        let d2 = distance2([xn[k], yn[k]], [bx[first + k], by[first + k]]);
+                        if d2 > far {
+                            far = d2;
                         }
                     }
-                })
-            },
-        );
+                }
+                debug_assert!(
+                    (0..len)
+                        .map(|k| distance2([xn[k], yn[k]], [bx[first + k], by[first + k]]))
+                        .fold(F::ZERO, |m, d2| if d2 > m { d2 } else { m })
+                        .same_bits(far),
+                    "a part's drift kept by its moves is its drift counted afresh"
+                );
+                list.far = far;
+                sums.far = far;
+                sums.moved = list.moves.len() as u64;
+            })
+        });
         let mut far = F::ZERO;
         let mut moved_bodies = 0;
-        for (_, _, _, _, sums) in &work {
+        for (_, _, _, sums) in &work {
             if sums.far > far {
                 far = sums.far;
             }
@@ -538,7 +616,6 @@ pub(super) fn contact_rounds<F: Real>(
         drop(work);
         std::mem::swap(&mut scratch.x, &mut scratch.xn);
         std::mem::swap(&mut scratch.y, &mut scratch.yn);
-        std::mem::swap(&mut scratch.moved, &mut scratch.moved_next);
         drift = far.sqrt();
         all = !scratch.skip_resting;
         if moved_bodies == 0 {
@@ -549,68 +626,59 @@ pub(super) fn contact_rounds<F: Real>(
     totals
 }
 
-/// Lists in `active` the places in the part from sorted place `first` of the bodies a round
-/// computes, and returns how many: every body when `all`, else those that the last round
-/// (`moved`, by sorted place) moved or that have a candidate it moved. The others would
-/// compute the same terms from the same bits as in the last round, and stay where it left
-/// them.
-#[expect(clippy::too_many_arguments, reason = "a part's view of the round")]
+/// The squared distance from `p` to `b`.
 #[inline(always)]
-fn choose_active<F: Real>(
-    index: &NeighbourIndex<F>,
-    x: &[F],
-    y: &[F],
-    moved: &[u8],
-    first: usize,
-    len: usize,
-    all: bool,
-    reach: F,
-    list: &mut PartList,
-    active: &mut Vec<u32>,
-) -> usize {
+fn distance2<F: Real>(p: [F; 2], b: [F; 2]) -> F {
+    let (dx, dy) = (p[0] - b[0], p[1] - b[1]);
+    dx * dx + dy * dy
+}
+
+/// Lists in `active` the places in the part from sorted place `first` (`len` bodies) of the
+/// bodies a round computes: every body when `all`, else those the last round woke. Clears
+/// the part's flags in `woken` either way.
+#[inline(always)]
+fn choose_active(woken: &[AtomicU64], first: usize, len: usize, all: bool, active: &mut Vec<u32>) {
     active.clear();
+    // Parts start on a word: PART is a multiple of 64.
+    let words = &woken[first / 64..(first + len).div_ceil(64)];
+    for (w, word) in words.iter().enumerate() {
+        let mut bits = word.swap(0, Ordering::Relaxed);
+        while !all && bits != 0 {
+            active.push((w * 64) as u32 + bits.trailing_zeros());
+            bits &= bits - 1;
+        }
+    }
     if all {
         active.extend(0..len as u32);
-        return len;
     }
-    active.resize(len, 0);
-    let mut m = 0;
-    let own = &moved[first..first + len];
-    if list.used {
-        // Moved candidates counted up to each list entry, so that a body's are the
-        // difference at the two ends of its list: no branch or loop per body.
-        let upto = &mut list.upto;
-        upto.clear();
-        upto.push(0u32);
-        let mut count = 0u32;
-        for &j in &list.items {
-            count += u32::from(moved[j as usize]);
-            upto.push(count);
-        }
-        let start = &list.start[..=len];
-        for k in 0..len {
-            let seen = upto[start[k + 1] as usize] - upto[start[k] as usize];
-            active[m] = k as u32;
-            m += usize::from((own[k] != 0) | (seen != 0));
+}
+
+/// Wakes, for the next round, the moved body in sorted place `i` and every body whose push
+/// it can change: those it touches, where it was or now is. Each of them is within
+/// `R_i + R_j` of it, and so, no body having moved farther than a quarter cell since the
+/// build (or the next round rebuilds and computes every body), within `R_i + R_j + skin` of
+/// it where they were indexed: in its list `mine`, or without one in the cells its query
+/// with that reach covers. Waking more bodies changes no bit, only the work.
+#[inline(always)]
+fn wake_around<F: Real>(
+    waking: &[AtomicU64],
+    index: &NeighbourIndex<F>,
+    i: usize,
+    mine: Option<&[u32]>,
+    skin: F,
+) {
+    let wake = |j: usize| {
+        waking[j / 64].fetch_or(1 << (j % 64), Ordering::Relaxed);
+    };
+    wake(i);
+    if let Some(mine) = mine {
+        for &j in mine {
+            wake(j as usize);
         }
     } else {
-        let radii = index.radii_ids().0;
-        for (k, &mine) in own.iter().enumerate() {
-            let i = first + k;
-            let mut on = mine != 0;
-            if !on {
-                index.for_each_range(
-                    p_of(x, y, i),
-                    radii[i] + reach,
-                    #[inline(always)]
-                    |lo, hi| on |= moved[lo..hi].iter().any(|&m| m != 0),
-                );
-            }
-            active[m] = k as u32;
-            m += usize::from(on);
-        }
+        let reach = index.radius(i) + index.max_radius() + skin;
+        index.for_each_range(index.position(i), reach, |lo, hi| (lo..hi).for_each(wake));
     }
-    m
 }
 
 /// The centre of the body in sorted place `i`.
@@ -619,49 +687,64 @@ fn p_of<F: Real>(x: &[F], y: &[F], i: usize) -> [F; 2] {
     [x[i], y[i]]
 }
 
-/// Builds the candidate lists of the `len` bodies from sorted place `first`, from where
-/// they were indexed; leaves them unused when they would be longer than [`MAX_LISTED`] a
-/// body. Counts the bodies the queries looked at in `sums.seen`.
+/// Builds the candidate lists `(start, items)` of the `len` bodies from sorted place
+/// `first`, from where they were indexed, and hands each body's push from its entries to
+/// `settle` as soon as they are built (`settle(place in the part, centre, push)`): the
+/// rounds' centres are where the bodies were indexed in the round after a build. Stops
+/// after the body whose entries pass [`MAX_LISTED`] a body on average, leaving the lists
+/// empty. Returns whether the lists were built, how many bodies were settled, and how many
+/// bodies the queries looked at.
 fn build_part<F: Real>(
     index: &NeighbourIndex<F>,
     first: usize,
     len: usize,
     skin: F,
-    list: &mut PartList,
-    sums: &mut PartTotals<F>,
-) {
-    list.start.clear();
-    list.items.clear();
-    list.used = false;
-    list.start.push(0);
-    let (radii, _) = index.radii_ids();
+    (start, items): (&mut Vec<u32>, &mut Vec<u32>),
+    mut settle: impl FnMut(usize, [F; 2], &Push<F>),
+) -> (bool, usize, u64) {
+    start.clear();
+    items.clear();
+    start.push(0);
+    let (radii, ids) = index.radii_ids();
+    let (x, y) = index.centres();
     let reach = index.max_radius() + skin;
     let cap = MAX_LISTED * len;
+    let mut seen = 0;
     for i in first..first + len {
         let p = index.position(i);
         let ri = radii[i];
-        let items = &mut list.items;
         let image = index.image_for(p, ri + reach);
-        let (x, y) = index.centres();
-        index.for_each_range(p, ri + reach, &mut |lo, hi| {
-            sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
-            for (k, &rj) in radii[lo..hi].iter().enumerate() {
-                let j = lo + k;
-                let (dx, dy) = image_offset(x[j] - p[0], y[j] - p[1], image);
-                let rr = ri + rj + skin;
-                if dx * dx + dy * dy < rr * rr && j != i {
-                    items.push(j as u32);
+        let mut push = Push::new();
+        index.for_each_range(
+            p,
+            ri + reach,
+            #[inline(always)]
+            |lo, hi| {
+                seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                for (k, &rj) in radii[lo..hi].iter().enumerate() {
+                    let j = lo + k;
+                    let (dx, dy) = image_offset(x[j] - p[0], y[j] - p[1], image);
+                    let d2 = dx * dx + dy * dy;
+                    let (rr, listed) = (ri + rj, ri + rj + skin);
+                    if d2 < listed * listed && j != i {
+                        items.push(j as u32);
+                        // An entry that does not touch would add a zero.
+                        if d2 < rr * rr {
+                            push.add_listed(j, dx, dy, rr, j > i, || ids[i] < ids[j]);
+                        }
+                    }
                 }
-            }
-        });
-        if list.items.len() > cap {
-            list.items.clear();
-            list.start.clear();
-            return;
+            },
+        );
+        settle(i - first, p, &push);
+        if items.len() > cap {
+            items.clear();
+            start.clear();
+            return (false, i - first + 1, seen);
         }
-        list.start.push(list.items.len() as u32);
+        start.push(items.len() as u32);
     }
-    list.used = true;
+    (true, len, seen)
 }
 
 impl<F: Real> BodyScratch<F> {
@@ -673,6 +756,22 @@ impl<F: Real> BodyScratch<F> {
             *s = self.index.slot_of(*s as usize) as u32;
         }
         self.copy_centres();
+    }
+
+    /// Readies the rounds for the index as built: both buffers of centres alike, no body
+    /// moved or woken, every part where it was indexed.
+    fn start_rounds(&mut self) {
+        self.xn.clone_from(&self.x);
+        self.yn.clone_from(&self.y);
+        for list in &mut self.lists {
+            list.moves.clear();
+            list.far = F::ZERO;
+        }
+        let words = self.x.len().div_ceil(64);
+        for wake in &mut self.wake {
+            wake.clear();
+            wake.resize_with(words, AtomicU64::default);
+        }
     }
 
     /// Starts the rounds' centres `x` and `y` from the index's.
