@@ -404,12 +404,12 @@ pub(super) fn contact_rounds<F: Real>(
     scratch
         .slot
         .extend((0..n).map(|g| scratch.index.slot_of(g) as u32));
-    scratch.copy_centres();
     let parts = n.div_ceil(PART);
     scratch.lists.resize_with(parts, PartList::default);
     for list in &mut scratch.lists {
         list.used = false;
     }
+    scratch.start_rounds();
     let mut totals = RoundTotals {
         pairs: 0,
         first_touches: 0,
@@ -428,12 +428,9 @@ pub(super) fn contact_rounds<F: Real>(
         let quarter = F::from_f64(0.25) * if cell[0] < cell[1] { cell[0] } else { cell[1] };
         if drift > quarter {
             scratch.rebuild(model.world, parallel);
-            scratch.start_rounds();
             drift = F::ZERO;
             fresh = true;
             all = true;
-        } else if round == 0 {
-            scratch.start_rounds();
         }
         // Lists hold pairs that close by up to twice a quarter cell, with room for rounding.
         let skin = F::from_f64(2.125) * quarter;
@@ -578,20 +575,12 @@ pub(super) fn contact_rounds<F: Real>(
                     let k = k as usize;
                     wake_around(waking, index, first + k, list.of(k), skin);
                 }
+                let (bx, by) = (&bx[first..first + len], &by[first..first + len]);
                 if recount {
-                    far = F::ZERO;
-                    for k in 0..len {
-                        let d2 = distance2([xn[k], yn[k]], [bx[first + k], by[first + k]]);
-                        if d2 > far {
-                            far = d2;
-                        }
-                    }
+                    far = farthest_drift(xn, yn, bx, by);
                 }
                 debug_assert!(
-                    (0..len)
-                        .map(|k| distance2([xn[k], yn[k]], [bx[first + k], by[first + k]]))
-                        .fold(F::ZERO, |m, d2| if d2 > m { d2 } else { m })
-                        .same_bits(far),
+                    farthest_drift(xn, yn, bx, by).same_bits(far),
                     "a part's drift kept by its moves is its drift counted afresh"
                 );
                 list.far = far;
@@ -624,6 +613,20 @@ pub(super) fn contact_rounds<F: Real>(
         }
     }
     totals
+}
+
+/// The largest squared distance from a centre `(x, y)` to the one `(bx, by)` in the same
+/// place (a NaN distance, from an overflowed centre, never counts).
+#[inline(always)]
+fn farthest_drift<F: Real>(x: &[F], y: &[F], bx: &[F], by: &[F]) -> F {
+    let mut far = F::ZERO;
+    for k in 0..x.len() {
+        let d2 = distance2([x[k], y[k]], [bx[k], by[k]]);
+        if d2 > far {
+            far = d2;
+        }
+    }
+    far
 }
 
 /// The squared distance from `p` to `b`.
@@ -748,19 +751,24 @@ fn build_part<F: Real>(
 }
 
 impl<F: Real> BodyScratch<F> {
-    /// Builds the index again from the contact rounds' centres, and renumbers `x`, `y` and
-    /// `slot` into its new order.
+    /// Builds the index again from the contact rounds' centres, renumbers `slot` into its
+    /// new order, and starts the rounds afresh from it.
     fn rebuild(&mut self, world: IndexWorld<F>, parallel: bool) {
         self.index.rebuild_moved(&self.x, &self.y, world, parallel);
         for s in &mut self.slot {
             *s = self.index.slot_of(*s as usize) as u32;
         }
-        self.copy_centres();
+        self.start_rounds();
     }
 
-    /// Readies the rounds for the index as built: both buffers of centres alike, no body
-    /// moved or woken, every part where it was indexed.
+    /// Readies the rounds for the index as built: both buffers of centres where the index
+    /// holds them, no body moved or woken, every part where it was indexed.
     fn start_rounds(&mut self) {
+        let (x, y) = self.index.centres();
+        self.x.clear();
+        self.x.extend_from_slice(x);
+        self.y.clear();
+        self.y.extend_from_slice(y);
         self.xn.clone_from(&self.x);
         self.yn.clone_from(&self.y);
         for list in &mut self.lists {
@@ -772,15 +780,6 @@ impl<F: Real> BodyScratch<F> {
             wake.clear();
             wake.resize_with(words, AtomicU64::default);
         }
-    }
-
-    /// Starts the rounds' centres `x` and `y` from the index's.
-    fn copy_centres(&mut self) {
-        let (x, y) = self.index.centres();
-        self.x.clear();
-        self.x.extend_from_slice(x);
-        self.y.clear();
-        self.y.extend_from_slice(y);
     }
 }
 
