@@ -123,7 +123,7 @@ struct BodySlices<'a, F> {
 }
 
 /// Fills `columns` (centres' x and y, radii) and `id` with the bodies of `from` in `order`,
-/// each column in parallel parts.
+/// in one pass over parts of [`PART`] places, in parallel when `parallel`.
 fn permute<F: Real>(
     parallel: bool,
     from: BodySlices<'_, F>,
@@ -132,14 +132,111 @@ fn permute<F: Real>(
     id: &mut Vec<u32>,
 ) {
     let n = order.len();
-    for (v, from) in columns.into_iter().zip([from.x, from.y, from.radius]) {
-        v.clear();
+    let [x, y, radius] = columns;
+    // Every place is written below: resizing keeps what is there rather than clearing.
+    for v in [&mut *x, &mut *y, &mut *radius] {
         v.resize(n, F::ZERO);
-        fill(parallel, v, PART, |t, v| *v = from[order[t] as usize]);
     }
-    id.clear();
     id.resize(n, 0);
-    fill(parallel, id, PART, |t, v| *v = from.id[order[t] as usize]);
+    let copy = |first: usize, (x, y, radius, id): (&mut [F], &mut [F], &mut [F], &mut [u32])| {
+        let order = &order[first..first + x.len()];
+        for (k, &o) in order.iter().enumerate() {
+            let o = o as usize;
+            x[k] = from.x[o];
+            y[k] = from.y[o];
+            radius[k] = from.radius[o];
+            id[k] = from.id[o];
+        }
+    };
+    let parts = x
+        .chunks_mut(PART)
+        .zip(y.chunks_mut(PART))
+        .zip(radius.chunks_mut(PART))
+        .zip(id.chunks_mut(PART))
+        .map(|(((x, y), r), i)| (x, y, r, i));
+    if !parallel || n <= PART {
+        for (c, part) in parts.enumerate() {
+            copy(c * PART, part);
+        }
+        return;
+    }
+    let copy = &copy;
+    bevy_tasks::ComputeTaskPool::get().scope(|scope| {
+        for (c, part) in parts.enumerate() {
+            scope.spawn(async move { copy(c * PART, part) });
+        }
+    });
+}
+
+/// Sorts each cell's run of `order` (the places of the cell's bodies, from `start[c]` to
+/// `start[c + 1]`) by the bodies' `id`; parts of about [`PART`] bodies, whole cells each, on
+/// the compute task pool when `parallel`. Ids are distinct, so the result is the one order.
+fn sort_cells(parallel: bool, start: &[u32], order: &mut [u32], id: &[u32]) {
+    let sort = |cells: &[u32], run: &mut [u32], keyed: &mut Vec<u64>| {
+        let base = cells[0];
+        for w in cells.windows(2) {
+            let run = &mut run[(w[0] - base) as usize..(w[1] - base) as usize];
+            if run.len() < 2
+                || run
+                    .windows(2)
+                    .all(|p| id[p[0] as usize] < id[p[1] as usize])
+            {
+                continue;
+            }
+            // The id in the high half, so that the keys sort by id alone.
+            keyed.clear();
+            keyed.extend(
+                run.iter()
+                    .map(|&i| (u64::from(id[i as usize]) << 32) | u64::from(i)),
+            );
+            keyed.sort_unstable();
+            for (o, &k) in run.iter_mut().zip(keyed.iter()) {
+                *o = k as u32;
+            }
+        }
+    };
+    let n = order.len();
+    if !parallel || n <= PART {
+        sort(start, order, &mut Vec::new());
+        return;
+    }
+    // Parts split at the first cell starting at or past each multiple of PART bodies.
+    let mut bounds = vec![0usize];
+    for p in (PART..n).step_by(PART) {
+        let c = start.partition_point(|&s| (s as usize) < p);
+        if c > *bounds.last().unwrap_or(&0) && c + 1 < start.len() {
+            bounds.push(c);
+        }
+    }
+    bounds.push(start.len() - 1);
+    bevy_tasks::ComputeTaskPool::get().scope(|scope| {
+        let mut rest = order;
+        let sort = &sort;
+        for w in bounds.windows(2) {
+            let cells = &start[w[0]..=w[1]];
+            let (run, tail) = rest.split_at_mut((cells[cells.len() - 1] - cells[0]) as usize);
+            rest = tail;
+            scope.spawn(async move { sort(cells, run, &mut Vec::new()) });
+        }
+    });
+}
+
+/// `c.rem_euclid(d)` for `d > 0`, without the division where `c` is within a period of
+/// `[0, d)`, as cell coordinates nearly always are.
+#[inline(always)]
+fn wrap_cell(c: i64, d: i64) -> usize {
+    let w = if c < 0 {
+        c + d
+    } else if c >= d {
+        c - d
+    } else {
+        c
+    };
+    if 0 <= w && w < d {
+        w as usize
+    } else {
+        c.rem_euclid(d) as usize
+    }
 }
 
 /// The world as the index sees it.
@@ -248,7 +345,7 @@ impl<F: Real> NeighbourIndex<F> {
 
     /// Fills `slot_of` from `order`.
     fn set_slots(&mut self) {
-        self.slot_of.clear();
+        // Every place is written below, `order` being a permutation.
         self.slot_of.resize(self.order.len(), 0);
         for (slot, &i) in self.order.iter().enumerate() {
             self.slot_of[i as usize] = slot as u32;
@@ -328,7 +425,7 @@ impl<F: Real> NeighbourIndex<F> {
         self.start.clear();
         self.start.resize(n_cells + 1, 0);
         let mut keys = std::mem::take(&mut self.keys);
-        keys.clear();
+        // Every key is written below.
         keys.resize(n, 0);
         fill(parallel, &mut keys, PART, |i, key| {
             *key = self.cell_of(bodies.x[i], bodies.y[i]) as u32;
@@ -341,7 +438,7 @@ impl<F: Real> NeighbourIndex<F> {
             self.start[c + 1] += self.start[c];
         }
         let mut order = std::mem::take(&mut self.order);
-        order.clear();
+        // Every place is written below, once each.
         order.resize(n, 0);
         {
             let mut cursor: Vec<u32> = self.start[..n_cells].to_vec();
@@ -351,18 +448,9 @@ impl<F: Real> NeighbourIndex<F> {
                 cursor[key] += 1;
             }
         }
-        // Within a cell, by id: cells hold a few bodies, so insertion sort.
-        for c in 0..n_cells {
-            let run = &mut order[self.start[c] as usize..self.start[c + 1] as usize];
-            for a in 1..run.len() {
-                let mut b = a;
-                while b > 0 && bodies.id[run[b - 1] as usize] > bodies.id[run[b] as usize] {
-                    run.swap(b - 1, b);
-                    b -= 1;
-                }
-            }
-        }
-        // The columns in sorted order, each gathered in parallel parts.
+        // Within a cell, by id.
+        sort_cells(parallel, &self.start, &mut order, bodies.id);
+        // The columns in sorted order.
         permute(
             parallel,
             bodies,
@@ -399,7 +487,7 @@ impl<F: Real> NeighbourIndex<F> {
         if b < a {
             return (0, 0);
         }
-        (a.rem_euclid(d) as usize, (b - a + 1) as usize)
+        (wrap_cell(a, d), (b - a + 1) as usize)
     }
 
     /// The cell holding a centre: wrapped on a torus, as queries wrap, so that a centre
@@ -410,7 +498,7 @@ impl<F: Real> NeighbourIndex<F> {
         let along = |v: F, k: usize| {
             let (c, d) = (self.coordinate(v, k), self.dims[k] as i64);
             if self.torus.is_some() {
-                c.rem_euclid(d) as usize
+                wrap_cell(c, d)
             } else {
                 c.clamp(0, d - 1) as usize
             }
@@ -705,6 +793,50 @@ mod tests {
         two.build(&reversed, world, false);
         assert_eq!(one.id, two.id);
         assert_eq!(one.x, two.x);
+    }
+
+    /// Crowded cells, sorted in parallel parts, come out as a serial build sorts them: each
+    /// cell's bodies in increasing id, every body in the cell of its centre, for bodies
+    /// given in falling id order (every run sorted afresh) and in a shuffled one.
+    #[test]
+    fn cells_sorted_in_parallel_parts_are_sorted_by_id() {
+        bevy_tasks::ComputeTaskPool::get_or_init(bevy_tasks::TaskPool::default);
+        let mut next = crate::testing::uniform(0x5017_ce11_u64);
+        let n = 5 * PART + 123;
+        let points: Vec<(f64, f64)> = (0..n).map(|_| (next(), next())).collect();
+        let world = IndexWorld {
+            min: [0.0, 0.0],
+            size: [1.0, 1.0],
+            torus: true,
+            cell: 0.0,
+        };
+        let falling = bodies(&points);
+        let mut shuffled = Bodies::default();
+        for k in 0..n {
+            let i = (k * 7919) % n;
+            shuffled.x.push(falling.x[i]);
+            shuffled.y.push(falling.y[i]);
+            shuffled.radius.push(falling.radius[i]);
+            shuffled.id.push(falling.id[i]);
+        }
+        for b in [&falling, &shuffled] {
+            let (mut serial, mut parallel) = (NeighbourIndex::default(), NeighbourIndex::default());
+            serial.build(b, world, false);
+            parallel.build(b, world, true);
+            assert_eq!(parallel.id, serial.id);
+            assert_eq!(parallel.x, serial.x);
+            assert_eq!(parallel.slot_of, serial.slot_of);
+            let cells = parallel.dims[0] * parallel.dims[1];
+            assert!(cells < n / 100, "cells hold many bodies each: {cells}");
+            for c in 0..cells {
+                let run = parallel.start[c] as usize..parallel.start[c + 1] as usize;
+                for j in run.clone() {
+                    assert_eq!(parallel.cell_of(parallel.x[j], parallel.y[j]), c);
+                }
+                let ids = &parallel.id[run];
+                assert!(ids.windows(2).all(|w| w[0] < w[1]), "cell {c}: {ids:?}");
+            }
+        }
     }
 
     /// An index built again, sorting from the order of its last build, is the index built

@@ -32,7 +32,10 @@
 //! taken in id order, twice over, so a vehicle wedged between two ends clears both. Under
 //! [`crate::Boundary::Walls`] the world's edges hold the same way: every centre stays at
 //! least its radius inside. Holding in every round lets bodies pressed against a wall push
-//! back on the crowd behind them. On a torus, positions pushed over an edge wrap.
+//! back on the crowd behind them. The hold at the end leaves out a vehicle that the last
+//! round to compute it found without a push and did not move: its hold would start from the
+//! bits that round's did, and so leave it where it is. On a torus, positions pushed over an
+//! edge wrap.
 //!
 //! [`ContactCounts`] counts the pairs in contact when the rounds begin and the vehicles the
 //! first hold moves.
@@ -54,7 +57,8 @@ use crate::config::{BodySettings, ContactSettings, VehicleKinds};
 use crate::lanes::{LANES, Real, SimdChoice};
 use crate::obstacles::{ObstacleShape, Prim};
 use crate::parallel::Parallelism;
-use std::sync::atomic::AtomicU64;
+use bevy_ecs::change_detection::ContiguousMut;
+use std::sync::atomic::{AtomicU64, Ordering};
 
 /// A static obstacle's place in scenario order.
 #[derive(Component, Clone, Copy, Debug, PartialEq, Eq, PartialOrd, Ord, Hash)]
@@ -378,6 +382,15 @@ impl<F: Real> BodyModel<F> {
     }
 }
 
+/// The rays of one vehicle's proximity sensors, one per lane: from `o` along `d` (of length
+/// the range, whose square is `a`), for the lanes `live` marks.
+pub(crate) struct Rays<F, const S: usize> {
+    pub(crate) o: [[F; S]; 2],
+    pub(crate) d: [[F; S]; 2],
+    pub(crate) a: [F; S],
+    pub(crate) live: [bool; S],
+}
+
 /// What sensing reads of the bodies: the obstacles, and the index of the other vehicles.
 pub(crate) struct BodyView<'a, F: Real> {
     pub(crate) model: &'a BodyModel<F>,
@@ -394,33 +407,26 @@ impl<F: Real> BodyView<'_, F> {
 
     /// Appends to `out` every other vehicle's body that a proximity sensor of the vehicle
     /// `own` at `c` may see, `reach` being [`BodyView::reach`]; the candidates of
-    /// [`BodyView::proximity`].
+    /// [`BodyView::nearest`].
     pub(crate) fn candidates(&self, own: u32, c: [F; 2], reach: F, out: &mut Vec<u32>) {
         self.index.collect_near(c, reach, own, out);
     }
 
     /// The obstacles a proximity sensor of a vehicle centred at `c` may see: the ids for
-    /// [`BodyView::proximity`].
+    /// [`BodyView::nearest`].
     #[inline]
     pub(crate) fn obstacles(&self, c: [F; 2]) -> &[u32] {
         self.model.near_ids(c)
     }
 
     /// Proximity sensors' readings, one per lane: the sensor of lane `i` at `o[.][i]` looks
-    /// along the unit direction `u[.][i]` for `range`, and sees the walls, the obstacles
-    /// `obstacles[i]` (those of [`BodyView::obstacles`]) and the bodies in sorted places
-    /// `candidates(i)` (those of [`BodyView::candidates`]), for the first `live` lanes. The
-    /// lists hold every obstacle and body a ray can reach; the rest cannot lower the
-    /// reading's minimum, so the order and any extra candidates change no bit.
+    /// along the unit direction `u[.][i]` for `range` and sees the walls and, at fraction
+    /// `seen[i]` of its ray, the first obstacle or body ([`BodyView::nearest`]), for the
+    /// first `live` lanes. The reading is 1 less the nearer fraction.
     #[inline(always)]
-    #[expect(
-        clippy::too_many_arguments,
-        reason = "a chunk's rays and what they see"
-    )]
-    pub(crate) fn proximity<'c>(
+    pub(crate) fn proximity(
         &self,
-        candidates: impl Fn(usize) -> &'c [u32],
-        obstacles: &[&[u32]; LANES],
+        seen: &[F; LANES],
         live: usize,
         o: [&[F; LANES]; 2],
         u: [&[F; LANES]; 2],
@@ -432,63 +438,64 @@ impl<F: Real> BodyView<'_, F> {
             dx[i] = u[0][i] * range;
             dy[i] = u[1][i] * range;
         }
-        let mut t = self.model.wall_rays(o, [&dx, &dy]);
-        for i in 0..live {
-            let (seen, near) = (candidates(i), obstacles[i]);
-            if !seen.is_empty() || !near.is_empty() {
-                t[i] = self.nearest(seen, near, [o[0][i], o[1][i]], [dx[i], dy[i]], range, t[i]);
-            }
-        }
+        let t = self.model.wall_rays(o, [&dx, &dy]);
         for i in 0..LANES {
-            out[i] = if i < live { F::ONE - t[i] } else { F::ZERO };
+            let t = if seen[i] < t[i] { seen[i] } else { t[i] };
+            out[i] = if i < live { F::ONE - t } else { F::ZERO };
         }
     }
 
-    /// The smaller of `t` and the distance fraction along `o + t·d` (`d` of length `range`)
-    /// of the first of the obstacles `obstacles` and of the bodies in sorted places
-    /// `candidates`.
-    fn nearest(
+    /// Lowers `t[k]`, for each live ray `k` of `rays`, to the distance fraction along it of
+    /// the first of the obstacles `obstacles` and of the bodies in sorted places
+    /// `candidates` (those of [`BodyView::obstacles`] and [`BodyView::candidates`], which
+    /// hold every obstacle and body the rays can reach). Every fraction is at least 0 and the
+    /// least is kept, so neither the order nor extra candidates change a bit.
+    #[inline(always)]
+    pub(crate) fn nearest<const S: usize>(
         &self,
         candidates: &[u32],
         obstacles: &[u32],
-        o: [F; 2],
-        d: [F; 2],
-        range: F,
-        mut t: F,
-    ) -> F {
+        rays: &Rays<F, S>,
+        t: &mut [F; S],
+    ) {
+        let Rays { o, d, a, live } = rays;
         for &k in obstacles {
-            if let Some(h) = self.model.prims[k as usize].ray(o, d)
-                && h < t
-            {
-                t = h;
+            let prim = &self.model.prims[k as usize];
+            for r in 0..S {
+                if live[r]
+                    && let Some(h) = prim.ray([o[0][r], o[1][r]], [d[0][r], d[1][r]])
+                    && h < t[r]
+                {
+                    t[r] = h;
+                }
             }
         }
         let (radii, _) = self.index.radii_ids();
-        let a = range * range;
         for &j in candidates {
             let j = j as usize;
-            // The body's centre is at (cx, cy) from the sensor.
-            let (cx, cy) = self.index.offset(j, o);
             let r = radii[j];
-            let cc = cx * cx + cy * cy - r * r;
-            if cc <= F::ZERO {
-                t = F::ZERO;
-                continue;
-            }
-            let b = -(cx * d[0] + cy * d[1]);
-            if b >= F::ZERO {
-                continue;
-            }
-            let disc = b * b - a * cc;
-            if disc < F::ZERO {
-                continue;
-            }
-            let h = (-b - disc.sqrt()) / a;
-            if h < t {
-                t = h;
+            // The ray-disc test of every ray at once, with selects for its branches: a ray
+            // starting inside the body reads 0; one whose line misses it, or that points
+            // away, keeps its fraction.
+            for k in 0..S {
+                // The body's centre is at (cx, cy) from the sensor.
+                let (cx, cy) = self.index.offset(j, [o[0][k], o[1][k]]);
+                let cc = cx * cx + cy * cy - r * r;
+                let b = -(cx * d[0][k] + cy * d[1][k]);
+                let disc = b * b - a[k] * cc;
+                let h = (-b - disc.sqrt()) / a[k];
+                #[allow(clippy::neg_cmp_op_on_partial_ord)]
+                let hits = !(b >= F::ZERO) & !(disc < F::ZERO) & (h < t[k]);
+                let v = if cc <= F::ZERO {
+                    F::ZERO
+                } else if hits {
+                    h
+                } else {
+                    t[k]
+                };
+                t[k] = if live[k] { v } else { t[k] };
             }
         }
-        t
     }
 
     /// Whether an obstacle hides a source at offset `d` from the sensor at `o`.
@@ -722,7 +729,6 @@ pub(crate) fn resolve_contacts<F: Real>(
         parallel,
         &mut scratch.bodies,
     );
-    let n = scratch.bodies.x.len();
     let mut pairs = 0u64;
     let mut first_touches = None;
     counts.examined = 0;
@@ -746,31 +752,63 @@ pub(crate) fn resolve_contacts<F: Real>(
     let bodies = &scratch.bodies;
     let after_rounds = model.contacts.is_some();
     let (slot, x, y) = (&scratch.slot, &scratch.x, &scratch.y);
-    let mut held = vec![([F::ZERO; 2], false); n];
+    let scratch = &*scratch;
+    // Without obstacles or walls, holding moves nothing.
+    let holds = !model.prims.is_empty() || model.walls.is_some();
     let torus = model.world.torus;
     let (lo, size) = (model.world.min, model.world.size);
-    fill(parallel, &mut held, rounds::PART, |g, out| {
-        let at = if after_rounds {
-            let s = slot[g] as usize;
-            [x[s], y[s]]
-        } else {
-            [bodies.x[g], bodies.y[g]]
-        };
-        let (mut p, touched) = model.hold(at, bodies.radius[g]);
-        if torus {
-            for k in 0..2 {
-                p[k] = wrap_coordinate(p[k], lo[k], lo[k] + size[k]);
+    let touched = AtomicU64::new(0);
+    // The rows of one table from the `g0`-th body of the gather: each is held on its own, so
+    // parts change no result.
+    let place = |g0: usize, pos: &mut [Position<F>]| {
+        let mut count = 0u64;
+        for (k, pos) in pos.iter_mut().enumerate() {
+            let g = g0 + k;
+            let (at, held) = if after_rounds {
+                let s = slot[g] as usize;
+                ([x[s], y[s]], scratch.held_in_place(s))
+            } else {
+                ([pos.x, pos.y], false)
+            };
+            // A body the rounds held where it is stays there (with contacts, the count of
+            // bodies touching comes from the first round).
+            let (mut p, t) = if held || !holds {
+                (at, false)
+            } else {
+                model.hold(at, bodies.radius[g])
+            };
+            if torus {
+                for k in 0..2 {
+                    p[k] = wrap_coordinate(p[k], lo[k], lo[k] + size[k]);
+                }
             }
+            (pos.x, pos.y) = (p[0], p[1]);
+            count += u64::from(t);
         }
-        *out = (p, touched);
-    });
-    counts.vehicle_pairs = pairs;
-    counts.obstacle = first_touches.unwrap_or_else(|| held.iter().filter(|h| h.1).count() as u64);
-    for ((_, _, mut pos), (p, _)) in query.iter_mut().zip(&held) {
-        let pos = pos.bypass_change_detection();
-        pos.x = p[0];
-        pos.y = p[1];
+        touched.fetch_add(count, Ordering::Relaxed);
+    };
+    let mut g0 = 0;
+    for (_, _, pos) in query
+        .contiguous_iter_mut()
+        .expect("vehicle bodies live in tables")
+    {
+        // Every vehicle's centre is rewritten every tick.
+        let pos = ContiguousMut::bypass_change_detection_split(pos).0;
+        let rows = pos.len();
+        if !parallel || rows <= rounds::PART {
+            place(g0, pos);
+        } else {
+            let place = &place;
+            bevy_tasks::ComputeTaskPool::get().scope(|scope| {
+                for (c, part) in pos.chunks_mut(rounds::PART).enumerate() {
+                    scope.spawn(async move { place(g0 + c * rounds::PART, part) });
+                }
+            });
+        }
+        g0 += rows;
     }
+    counts.vehicle_pairs = pairs;
+    counts.obstacle = first_touches.unwrap_or_else(|| touched.into_inner());
 }
 
 #[cfg(test)]

@@ -65,6 +65,10 @@ pub(super) struct PartList<F> {
     moves: Vec<u32>,
     /// The largest squared distance a body of the part is from where it was indexed.
     far: F,
+    /// By place in the part, whether the last round to compute the body found no push on
+    /// it and the obstacles and walls holding it where it is: where it is, holding it again
+    /// would leave it there, bit for bit.
+    held: Vec<bool>,
 }
 
 impl<F: Real> Default for PartList<F> {
@@ -76,6 +80,7 @@ impl<F: Real> Default for PartList<F> {
             active: Vec::new(),
             moves: Vec::new(),
             far: F::ZERO,
+            held: Vec::new(),
         }
     }
 }
@@ -483,6 +488,7 @@ pub(super) fn contact_rounds<F: Real>(
                 choose_active(woken, first, len, all, &mut active);
                 let farthest = list.far;
                 let (mut far, mut recount) = (farthest, false);
+                let mut held = std::mem::take(&mut list.held);
                 // Moves the body in place `k` of the part from `p` by its push, holds it
                 // against obstacles and walls (in every round, so that bodies pressed
                 // against them push back on the others), and notes it if it moved.
@@ -493,13 +499,17 @@ pub(super) fn contact_rounds<F: Real>(
                     sums.overlaps += u64::from(later);
                     let (sx, sy) = push.total();
                     let q = [p[0] + sx, p[1] + sy];
+                    let unpushed = q[0].same_bits(p[0]) & q[1].same_bits(p[1]);
                     let (q, touched) = if holds {
                         model.hold(q, radii[i])
                     } else {
                         (q, false)
                     };
                     sums.touched += u64::from(touched);
-                    if q[0].same_bits(p[0]) & q[1].same_bits(p[1]) {
+                    let stays = q[0].same_bits(p[0]) & q[1].same_bits(p[1]);
+                    // Held where it is from where it is.
+                    held[k] = unpushed & stays;
+                    if stays {
                         return;
                     }
                     xn[k] = q[0];
@@ -569,6 +579,7 @@ pub(super) fn contact_rounds<F: Real>(
                 }
                 list.active = active;
                 list.moves = moves;
+                list.held = held;
                 // The last round wakes none.
                 let wakes = if last { &[][..] } else { &list.moves[..] };
                 for &k in wakes {
@@ -753,6 +764,14 @@ fn build_part<F: Real>(
 impl<F: Real> BodyScratch<F> {
     /// Builds the index again from the contact rounds' centres, renumbers `slot` into its
     /// new order, and starts the rounds afresh from it.
+    /// Whether the body in sorted place `slot` is where the rounds last held it from where
+    /// it is ([`PartList::held`]), so that holding it again would not move it.
+    pub(super) fn held_in_place(&self, slot: usize) -> bool {
+        self.lists
+            .get(slot / PART)
+            .is_some_and(|list| list.held[slot % PART])
+    }
+
     fn rebuild(&mut self, world: IndexWorld<F>, parallel: bool) {
         self.index.rebuild_moved(&self.x, &self.y, world, parallel);
         for s in &mut self.slot {
@@ -774,6 +793,8 @@ impl<F: Real> BodyScratch<F> {
         for list in &mut self.lists {
             list.moves.clear();
             list.far = F::ZERO;
+            list.held.clear();
+            list.held.resize(PART, false);
         }
         let words = self.x.len().div_ceil(64);
         for wake in &mut self.wake {
@@ -835,6 +856,93 @@ mod tests {
             b.id.push((i * 7919) % n);
         }
         (model, scratch)
+    }
+
+    /// A body the rounds mark as held in place is one that holding again leaves where it is,
+    /// bit for bit, so the final hold may skip it: in a walled 3 × 3 box with a disc and a
+    /// turned bar, bodies crowded against the walls, onto the obstacles and into each other,
+    /// over 1 to 5 rounds, with and without lists. Bodies pressed against a wall or an
+    /// obstacle by a push are not marked.
+    #[test]
+    fn bodies_held_in_place_stay_where_a_hold_leaves_them() {
+        let bounds = WorldBounds {
+            min: DVec2::ZERO,
+            max: DVec2::splat(3.0),
+            boundary: Boundary::Walls,
+        };
+        let settings = BodySettings {
+            contacts: Some(ContactSettings { iterations: 5 }),
+            obstacles: vec![
+                crate::ObstacleShape::Circle {
+                    center: DVec2::new(1.0, 1.0),
+                    radius: 0.4,
+                },
+                crate::ObstacleShape::Rect {
+                    center: DVec2::new(2.0, 2.0),
+                    half_size: DVec2::new(0.6, 0.05),
+                    angle: 0.7,
+                },
+            ],
+            occlusion: false,
+        };
+        let kinds = VehicleKinds(vec![VehicleParams::seed_body("2a")]);
+        let model = BodyModel::<f64>::new(&settings, &kinds, &bounds);
+        let r = model.radius[0];
+        let mut next = crate::testing::uniform(0x4e1d_u64);
+        let fresh = || {
+            let mut s = BodyScratch::default();
+            s.bodies.clear();
+            s
+        };
+        let mut base = fresh();
+        let n = 400u32;
+        for i in 0..n {
+            // Most anywhere in the box (many inside the obstacles), some packed along the
+            // left wall and past it.
+            let (x, y) = if i % 5 == 0 {
+                (0.15 * next() - 0.05, 3.0 * next())
+            } else {
+                (3.0 * next(), 3.0 * next())
+            };
+            let b = &mut base.bodies;
+            b.x.push(x);
+            b.y.push(y);
+            b.radius.push(r);
+            b.id.push((i * 7919) % n);
+        }
+        for iterations in 1..=5 {
+            for listed in [true, false] {
+                let mut run = fresh();
+                run.bodies.x.clone_from(&base.bodies.x);
+                run.bodies.y.clone_from(&base.bodies.y);
+                run.bodies.radius.clone_from(&base.bodies.radius);
+                run.bodies.id.clone_from(&base.bodies.id);
+                contact_rounds(
+                    &model,
+                    iterations,
+                    listed,
+                    &mut run,
+                    false,
+                    SimdPath::detect(),
+                );
+                let (mut marked, mut pressed) = (0, 0);
+                for s in 0..n as usize {
+                    let p = [run.x[s], run.y[s]];
+                    let (q, touched) = model.hold(p, r);
+                    if run.held_in_place(s) {
+                        marked += 1;
+                        assert!(
+                            q[0].same_bits(p[0]) && q[1].same_bits(p[1]),
+                            "{iterations} {listed}: body {s} at {p:?} held to {q:?}"
+                        );
+                    } else if touched {
+                        pressed += 1;
+                    }
+                }
+                assert!(marked > n as usize / 10, "{iterations} {listed}: {marked}");
+                assert!(pressed > 0, "{iterations} {listed}: none pressed");
+            }
+        }
     }
 
     /// Runs the rounds with and without lists; checks that they give the same bits, and

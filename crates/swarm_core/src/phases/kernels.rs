@@ -13,7 +13,7 @@
     reason = "lane loops index several arrays"
 )]
 
-use crate::bodies::BodyView;
+use crate::bodies::{BodyView, Rays};
 use crate::bounds::{Boundary, near_image, reflect_coordinate, wrap_coordinate};
 use crate::components::{
     AgentId, Heading, HeadingTrig, N_MOTORS, Position, SensorReadings, WheelSpeeds,
@@ -57,8 +57,13 @@ pub(crate) type ByChannel<F, const N: usize> = [[F; LANES]; N];
 
 /// Sense: every sensor of every lane reads the field of its modality from this tick's poses
 /// (and the sources other vehicles carry), times its gain, plus sensor noise. Returns the
-/// readings by sensor; [`store_readings`] writes them to the components.
+/// readings by sensor; [`store_readings`] writes them to the components. `near` is scratch
+/// for the bodies proximity sensors may see, kept from chunk to chunk to save allocations.
 #[inline(always)]
+#[expect(
+    clippy::too_many_arguments,
+    reason = "a chunk's columns, its kind and scratch"
+)]
 pub(crate) fn sense<F: Real, const S: usize>(
     cx: &SenseContext<'_, F>,
     kind: &KindModel<F>,
@@ -67,6 +72,7 @@ pub(crate) fn sense<F: Real, const S: usize>(
     live: usize,
     pos: &[Position<F>; LANES],
     trig: &[HeadingTrig<F>; LANES],
+    near: &mut Vec<u32>,
 ) -> ByChannel<F, S> {
     let b = &cx.bounds;
     let torus = b.boundary == Boundary::Torus;
@@ -81,18 +87,39 @@ pub(crate) fn sense<F: Real, const S: usize>(
         (x[i], y[i], sin[i], cos[i]) = (pos[i].x, pos[i].y, trig[i].sin, trig[i].cos);
     }
     let mut readings = [[F::ZERO; LANES]; S];
-    // The other bodies each lane's proximity sensors may see, found once for all of them:
-    // lane i's are `near[ends[i]..ends[i + 1]]`.
-    let mut near = Vec::new();
-    let mut ends = [0usize; LANES + 1];
-    // And the obstacles they may see.
-    let mut obstacles: [&[u32]; LANES] = [&[]; LANES];
+    // For each lane, the first body or obstacle along each of its proximity sensors' rays,
+    // as a fraction of the ray (walls aside, 1 for none): `seen[i][k]` for sensor `k`. The
+    // rays of one vehicle are the lanes here, so that every body and obstacle it may see is
+    // tested against all of them at once.
+    let mut seen = [[F::ONE; S]; LANES];
     if let (Some(view), Some(sight)) = (&cx.bodies, kind.sight) {
         let reach = view.reach(sight);
         for i in 0..live {
-            view.candidates(ids[i].0, [x[i], y[i]], reach, &mut near);
-            ends[i + 1] = near.len();
-            obstacles[i] = view.obstacles([x[i], y[i]]);
+            near.clear();
+            view.candidates(ids[i].0, [x[i], y[i]], reach, near);
+            let obstacles = view.obstacles([x[i], y[i]]);
+            if near.is_empty() && obstacles.is_empty() {
+                continue;
+            }
+            let mut rays = Rays {
+                o: [[F::ZERO; S]; 2],
+                d: [[F::ZERO; S]; 2],
+                a: [F::ZERO; S],
+                live: [false; S],
+            };
+            for (k, sensor) in kind.sensors.iter().take(S).enumerate() {
+                let Some(ray) = sensor.proximity else {
+                    continue;
+                };
+                let (wx, wy) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
+                let ux = cos[i] * ray.cos - sin[i] * ray.sin;
+                let uy = sin[i] * ray.cos + cos[i] * ray.sin;
+                (rays.o[0][k], rays.o[1][k]) = (wx, wy);
+                (rays.d[0][k], rays.d[1][k]) = (ux * ray.range, uy * ray.range);
+                rays.a[k] = ray.range * ray.range;
+                rays.live[k] = true;
+            }
+            view.nearest(near, obstacles, &rays, &mut seen[i]);
         }
     }
     for (k, acc) in readings.iter_mut().enumerate() {
@@ -109,15 +136,11 @@ pub(crate) fn sense<F: Real, const S: usize>(
                     ux[i] = cos[i] * ray.cos - sin[i] * ray.sin;
                     uy[i] = sin[i] * ray.cos + cos[i] * ray.sin;
                 }
-                view.proximity(
-                    |i| &near[ends[i]..ends[i + 1]],
-                    &obstacles,
-                    live,
-                    [&wx, &wy],
-                    [&ux, &uy],
-                    ray.range,
-                    acc,
-                );
+                let mut first = [F::ONE; LANES];
+                for i in 0..LANES {
+                    first[i] = seen[i][k];
+                }
+                view.proximity(&first, live, [&wx, &wy], [&ux, &uy], ray.range, acc);
             }
             for v in acc.iter_mut() {
                 *v = sensor.gain * *v;

@@ -359,10 +359,12 @@ fn fused<F: Real, const S: usize>(
     readings: &mut [SensorReadings<F, S>],
     wheels: &mut [WheelSpeeds<F>],
 ) {
+    // The bodies a chunk's proximity sensors may see, in one buffer for the part's chunks.
+    let mut near = Vec::new();
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
         for_chunks!(range; ids: ref, pos: mut, heading: mut, trig: mut, readings: mut, wheels: mut; |live| {
-            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig);
+            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig, &mut near);
             let by_motor = if kind.external {
                 kernels::load_wheels(wheels)
             } else {
@@ -412,10 +414,12 @@ fn sense_slices<F: Real, const S: usize>(
     trig: &[HeadingTrig<F>],
     readings: &mut [SensorReadings<F, S>],
 ) {
+    // The bodies a chunk's proximity sensors may see, in one buffer for the part's chunks.
+    let mut near = Vec::new();
     for (k, range) in KindRuns::new(kinds) {
         let kind = &model.kinds[k];
         for_chunks!(range; ids: ref, pos: ref, trig: ref, readings: mut; |live| {
-            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig);
+            let by_sensor = kernels::sense::<F, S>(sense, kind, k, ids, live, pos, trig, &mut near);
             kernels::store_readings(&by_sensor, readings);
         });
     }
