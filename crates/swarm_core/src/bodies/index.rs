@@ -493,17 +493,21 @@ impl<F: Real> NeighbourIndex<F> {
     /// The cell holding a centre: wrapped on a torus, as queries wrap, so that a centre
     /// outside the period (moved there by contact rounds) is still found near itself;
     /// clamped to the grid otherwise, as queries clamp.
-    #[inline]
+    #[inline(always)]
     fn cell_of(&self, x: F, y: F) -> usize {
-        let along = |v: F, k: usize| {
-            let (c, d) = (self.coordinate(v, k), self.dims[k] as i64);
-            if self.torus.is_some() {
-                wrap_cell(c, d)
-            } else {
-                c.clamp(0, d - 1) as usize
-            }
-        };
-        along(y, 1) * self.dims[0] + along(x, 0)
+        self.cell_along(y, 1) * self.dims[0] + self.cell_along(x, 0)
+    }
+
+    /// The cell's coordinate along axis `k` of a centre at `v` there, as [`Self::cell_of`]
+    /// takes it.
+    #[inline(always)]
+    fn cell_along(&self, v: F, k: usize) -> usize {
+        let (c, d) = (self.coordinate(v, k), self.dims[k] as i64);
+        if self.torus.is_some() {
+            wrap_cell(c, d)
+        } else {
+            c.clamp(0, d - 1) as usize
+        }
     }
 
     /// Calls `f(slot, dx, dy)` for every body in the cells within `reach` of `p`, where
@@ -526,12 +530,17 @@ impl<F: Real> NeighbourIndex<F> {
         reach: F,
         f: &mut impl FnMut(usize, F, F),
     ) {
-        self.for_each_range(p, reach, &mut |lo, hi| {
-            for j in lo..hi {
-                let (dx, dy) = self.offset_in(x, y, j, p);
-                f(j, dx, dy);
-            }
-        });
+        self.for_each_range(
+            p,
+            reach,
+            #[inline(always)]
+            |lo, hi| {
+                for j in lo..hi {
+                    let (dx, dy) = self.offset_in(x, y, j, p);
+                    f(j, dx, dy);
+                }
+            },
+        );
     }
 
     /// Calls `f(lo, hi)` for runs of sorted places `lo..hi` that together hold every body in
@@ -599,19 +608,25 @@ impl<F: Real> NeighbourIndex<F> {
     /// Appends to `out`, in query order, the sorted place of every body whose centre is
     /// within `reach` of `p` and whose id is not `own`, and perhaps a few more just beyond
     /// (the test leaves room for rounding).
+    #[inline(always)]
     pub(crate) fn collect_near(&self, p: [F; 2], reach: F, own: u32, out: &mut Vec<u32>) {
         let within = reach * F::from_f64(1.0 + 1e-4) + F::from_f64(1e-12);
         let within2 = within * within;
         let image = self.image_for(p, within);
-        self.for_each_range(p, within, &mut |lo, hi| {
-            for (k, &id) in self.id[lo..hi].iter().enumerate() {
-                let j = lo + k;
-                let (dx, dy) = image_offset(self.x[j] - p[0], self.y[j] - p[1], image);
-                if dx * dx + dy * dy <= within2 && id != own {
-                    out.push(j as u32);
+        self.for_each_range(
+            p,
+            within,
+            #[inline(always)]
+            |lo, hi| {
+                for (k, &id) in self.id[lo..hi].iter().enumerate() {
+                    let j = lo + k;
+                    let (dx, dy) = image_offset(self.x[j] - p[0], self.y[j] - p[1], image);
+                    if dx * dx + dy * dy <= within2 && id != own {
+                        out.push(j as u32);
+                    }
                 }
-            }
-        });
+            },
+        );
     }
 
     /// The offset from `p` to the centre of the body in sorted place `j`, at its nearest image

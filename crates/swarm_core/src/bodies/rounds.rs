@@ -762,8 +762,6 @@ fn build_part<F: Real>(
 }
 
 impl<F: Real> BodyScratch<F> {
-    /// Builds the index again from the contact rounds' centres, renumbers `slot` into its
-    /// new order, and starts the rounds afresh from it.
     /// Whether the body in sorted place `slot` is where the rounds last held it from where
     /// it is ([`PartList::held`]), so that holding it again would not move it.
     pub(super) fn held_in_place(&self, slot: usize) -> bool {
@@ -772,6 +770,8 @@ impl<F: Real> BodyScratch<F> {
             .is_some_and(|list| list.held[slot % PART])
     }
 
+    /// Builds the index again from the contact rounds' centres, renumbers `slot` into its
+    /// new order, and starts the rounds afresh from it.
     fn rebuild(&mut self, world: IndexWorld<F>, parallel: bool) {
         self.index.rebuild_moved(&self.x, &self.y, world, parallel);
         for s in &mut self.slot {
