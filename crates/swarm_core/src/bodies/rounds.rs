@@ -540,11 +540,10 @@ pub(super) fn contact_rounds<F: Real>(
                     (list.used, from) = (used, built);
                     sums.seen += seen;
                 }
-                for &k in &active {
+                // Places in `active` rise; those before `from` were settled by the build.
+                let rest = active.partition_point(|&k| (k as usize) < from);
+                for &k in &active[rest..] {
                     let k = k as usize;
-                    if k < from {
-                        continue;
-                    }
                     let i = first + k;
                     let p = p_of(x, y, i);
                     let ri = radii[i];
