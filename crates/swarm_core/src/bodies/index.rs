@@ -3,8 +3,8 @@
 
 use bevy_ecs::resource::Resource;
 
-use super::fill;
 use super::rounds::PART;
+use super::{fill, run_parts};
 use crate::bounds::near_image;
 use crate::lanes::Real;
 
@@ -154,18 +154,7 @@ fn permute<F: Real>(
         .zip(radius.chunks_mut(PART))
         .zip(id.chunks_mut(PART))
         .map(|(((x, y), r), i)| (x, y, r, i));
-    if !parallel || n <= PART {
-        for (c, part) in parts.enumerate() {
-            copy(c * PART, part);
-        }
-        return;
-    }
-    let copy = &copy;
-    bevy_tasks::ComputeTaskPool::get().scope(|scope| {
-        for (c, part) in parts.enumerate() {
-            scope.spawn(async move { copy(c * PART, part) });
-        }
-    });
+    run_parts(parallel && n > PART, parts, |c, part| copy(c * PART, part));
 }
 
 /// Sorts each cell's run of `order` (the places of the cell's bodies, from `start[c]` to
@@ -196,28 +185,28 @@ fn sort_cells(parallel: bool, start: &[u32], order: &mut [u32], id: &[u32]) {
         }
     };
     let n = order.len();
-    if !parallel || n <= PART {
-        sort(start, order, &mut Vec::new());
-        return;
-    }
+    let parallel = parallel && n > PART;
     // Parts split at the first cell starting at or past each multiple of PART bodies.
     let mut bounds = vec![0usize];
-    for p in (PART..n).step_by(PART) {
-        let c = start.partition_point(|&s| (s as usize) < p);
-        if c > *bounds.last().unwrap_or(&0) && c + 1 < start.len() {
-            bounds.push(c);
+    if parallel {
+        for p in (PART..n).step_by(PART) {
+            let c = start.partition_point(|&s| (s as usize) < p);
+            if c > bounds[bounds.len() - 1] && c + 1 < start.len() {
+                bounds.push(c);
+            }
         }
     }
     bounds.push(start.len() - 1);
-    bevy_tasks::ComputeTaskPool::get().scope(|scope| {
-        let mut rest = order;
-        let sort = &sort;
-        for w in bounds.windows(2) {
-            let cells = &start[w[0]..=w[1]];
-            let (run, tail) = rest.split_at_mut((cells[cells.len() - 1] - cells[0]) as usize);
-            rest = tail;
-            scope.spawn(async move { sort(cells, run, &mut Vec::new()) });
-        }
+    let mut rest = order;
+    let mut parts = Vec::with_capacity(bounds.len() - 1);
+    for w in bounds.windows(2) {
+        let cells = &start[w[0]..=w[1]];
+        let (run, tail) = rest.split_at_mut((cells[cells.len() - 1] - cells[0]) as usize);
+        rest = tail;
+        parts.push((cells, run));
+    }
+    run_parts(parallel, parts.into_iter(), |_, (cells, run)| {
+        sort(cells, run, &mut Vec::new())
     });
 }
 
@@ -672,6 +661,18 @@ mod tests {
         }
     }
 
+    /// The bodies of `b` in places `order`.
+    fn reordered(b: &Bodies<f64>, order: impl IntoIterator<Item = usize>) -> Bodies<f64> {
+        let mut out = Bodies::default();
+        for i in order {
+            out.x.push(b.x[i]);
+            out.y.push(b.y[i]);
+            out.radius.push(b.radius[i]);
+            out.id.push(b.id[i]);
+        }
+        out
+    }
+
     /// Where [`NeighbourIndex::image_for`] says a query needs no minimum image, every body
     /// of its runs, moved up to a quarter of a cell from where it was indexed, is its own
     /// minimum image, bit for bit; near the edges, and once a centre was indexed far outside
@@ -796,13 +797,7 @@ mod tests {
             cell: 0.0,
         };
         let a = bodies(&points);
-        let mut reversed = Bodies::default();
-        for i in (0..points.len()).rev() {
-            reversed.x.push(a.x[i]);
-            reversed.y.push(a.y[i]);
-            reversed.radius.push(a.radius[i]);
-            reversed.id.push(a.id[i]);
-        }
+        let reversed = reordered(&a, (0..points.len()).rev());
         let (mut one, mut two) = (NeighbourIndex::default(), NeighbourIndex::default());
         one.build(&a, world, false);
         two.build(&reversed, world, false);
@@ -826,14 +821,7 @@ mod tests {
             cell: 0.0,
         };
         let falling = bodies(&points);
-        let mut shuffled = Bodies::default();
-        for k in 0..n {
-            let i = (k * 7919) % n;
-            shuffled.x.push(falling.x[i]);
-            shuffled.y.push(falling.y[i]);
-            shuffled.radius.push(falling.radius[i]);
-            shuffled.id.push(falling.id[i]);
-        }
+        let shuffled = reordered(&falling, (0..n).map(|k| (k * 7919) % n));
         for b in [&falling, &shuffled] {
             let (mut serial, mut parallel) = (NeighbourIndex::default(), NeighbourIndex::default());
             serial.build(b, world, false);

@@ -279,7 +279,13 @@ impl<F: Real> BodyModel<F> {
 
     /// Whether the contacts set has work: vehicle contacts, obstacles or walls.
     pub(crate) fn resolves(&self) -> bool {
-        self.contacts.is_some() || !self.prims.is_empty() || self.walls.is_some()
+        self.contacts.is_some() || self.holds()
+    }
+
+    /// Whether there is anything to hold a body against: obstacles or walls. Without them,
+    /// [`BodyModel::hold`] moves nothing.
+    pub(crate) fn holds(&self) -> bool {
+        !self.prims.is_empty() || self.walls.is_some()
     }
 
     /// Whether a neighbour index of the vehicles is built each tick: for proximity sensors,
@@ -419,26 +425,20 @@ impl<F: Real> BodyView<'_, F> {
         self.model.near_ids(c)
     }
 
-    /// Proximity sensors' readings, one per lane: the sensor of lane `i` at `o[.][i]` looks
-    /// along the unit direction `u[.][i]` for `range` and sees the walls and, at fraction
-    /// `seen[i]` of its ray, the first obstacle or body ([`BodyView::nearest`]), for the
-    /// first `live` lanes. The reading is 1 less the nearer fraction.
+    /// Proximity sensors' readings, one per lane: the sensor of lane `i` looks from `o[.][i]`
+    /// along `d[.][i]` (its whole ray) and sees the walls and, at fraction `seen[i]` of its
+    /// ray, the first obstacle or body ([`BodyView::nearest`]), for the first `live` lanes.
+    /// The reading is 1 less the nearer fraction.
     #[inline(always)]
     pub(crate) fn proximity(
         &self,
         seen: &[F; LANES],
         live: usize,
         o: [&[F; LANES]; 2],
-        u: [&[F; LANES]; 2],
-        range: F,
+        d: [&[F; LANES]; 2],
         out: &mut [F; LANES],
     ) {
-        let (mut dx, mut dy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
-        for i in 0..LANES {
-            dx[i] = u[0][i] * range;
-            dy[i] = u[1][i] * range;
-        }
-        let t = self.model.wall_rays(o, [&dx, &dy]);
+        let t = self.model.wall_rays(o, d);
         for i in 0..LANES {
             let t = if seen[i] < t[i] { seen[i] } else { t[i] };
             out[i] = if i < live { F::ONE - t } else { F::ZERO };
@@ -649,10 +649,6 @@ fn gather<'a, F: Real>(
             &mut radius[start..end],
             &mut id[start..end],
         );
-        if !parallel || rows <= rounds::PART {
-            copy(ids, kinds, pos, cols);
-            continue;
-        }
         let part = rounds::PART;
         let (x, y, radius, id) = cols;
         let parts = x
@@ -665,12 +661,13 @@ fn gather<'a, F: Real>(
                     .zip(kinds.chunks(part))
                     .zip(pos.chunks(part)),
             );
-        let copy = &copy;
-        bevy_tasks::ComputeTaskPool::get().scope(|scope| {
-            for ((((x, y), radius), id), ((ids, kinds), pos)) in parts {
-                scope.spawn(async move { copy(ids, kinds, pos, (x, y, radius, id)) });
-            }
-        });
+        run_parts(
+            parallel && rows > part,
+            parts,
+            |_, ((((x, y), radius), id), ((ids, kinds), pos))| {
+                copy(ids, kinds, pos, (x, y, radius, id))
+            },
+        );
     }
 }
 
@@ -694,19 +691,28 @@ pub(crate) fn index_bodies<F: Real>(
 /// Runs `f(i, &mut out[i])` for every element, on the compute task pool when `parallel`, in
 /// parts of `part`; each element is computed on its own, so the split never changes a result.
 fn fill<T: Send>(parallel: bool, out: &mut [T], part: usize, f: impl Fn(usize, &mut T) + Sync) {
-    if !parallel || out.len() <= part {
-        out.iter_mut().enumerate().for_each(|(i, v)| f(i, v));
+    let parallel = parallel && out.len() > part;
+    run_parts(parallel, out.chunks_mut(part), |c, chunk| {
+        for (k, v) in chunk.iter_mut().enumerate() {
+            f(c * part + k, v);
+        }
+    });
+}
+
+/// Runs `f(c, part)` for the `c`-th of `parts`, one after another or, when `parallel`, each
+/// as a task on the compute task pool. Each part is computed on its own, so either way gives
+/// the same result.
+fn run_parts<T: Send>(parallel: bool, parts: impl Iterator<Item = T>, f: impl Fn(usize, T) + Sync) {
+    if !parallel {
+        for (c, part) in parts.enumerate() {
+            f(c, part);
+        }
         return;
     }
-    let pool = bevy_tasks::ComputeTaskPool::get();
     let f = &f;
-    pool.scope(|scope| {
-        for (c, chunk) in out.chunks_mut(part).enumerate() {
-            scope.spawn(async move {
-                for (k, v) in chunk.iter_mut().enumerate() {
-                    f(c * part + k, v);
-                }
-            });
+    bevy_tasks::ComputeTaskPool::get().scope(|scope| {
+        for (c, part) in parts.enumerate() {
+            scope.spawn(async move { f(c, part) });
         }
     });
 }
@@ -753,8 +759,7 @@ pub(crate) fn resolve_contacts<F: Real>(
     let after_rounds = model.contacts.is_some();
     let (slot, x, y) = (&scratch.slot, &scratch.x, &scratch.y);
     let scratch = &*scratch;
-    // Without obstacles or walls, holding moves nothing.
-    let holds = !model.prims.is_empty() || model.walls.is_some();
+    let holds = model.holds();
     let torus = model.world.torus;
     let (lo, size) = (model.world.min, model.world.size);
     let touched = AtomicU64::new(0);
@@ -795,16 +800,10 @@ pub(crate) fn resolve_contacts<F: Real>(
         // Every vehicle's centre is rewritten every tick.
         let pos = ContiguousMut::bypass_change_detection_split(pos).0;
         let rows = pos.len();
-        if !parallel || rows <= rounds::PART {
-            place(g0, pos);
-        } else {
-            let place = &place;
-            bevy_tasks::ComputeTaskPool::get().scope(|scope| {
-                for (c, part) in pos.chunks_mut(rounds::PART).enumerate() {
-                    scope.spawn(async move { place(g0 + c * rounds::PART, part) });
-                }
-            });
-        }
+        let part = rounds::PART;
+        run_parts(parallel && rows > part, pos.chunks_mut(part), |c, rows| {
+            place(g0 + c * part, rows)
+        });
         g0 += rows;
     }
     counts.vehicle_pairs = pairs;

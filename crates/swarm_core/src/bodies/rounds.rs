@@ -421,7 +421,7 @@ pub(super) fn contact_rounds<F: Real>(
         examined: 0,
         touching: 0,
     };
-    let holds = !model.prims.is_empty() || model.walls.is_some();
+    let holds = model.holds();
     // The farthest any body has moved since the index was built.
     let mut drift = F::ZERO;
     let mut fresh = true;
@@ -806,6 +806,7 @@ impl<F: Real> BodyScratch<F> {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::bodies::Bodies;
     use crate::bounds::{Boundary, WorldBounds};
     use crate::config::{BodySettings, ContactSettings, VehicleKinds, VehicleParams};
     use glam::DVec2;
@@ -888,12 +889,7 @@ mod tests {
         let model = BodyModel::<f64>::new(&settings, &kinds, &bounds);
         let r = model.radius[0];
         let mut next = crate::testing::uniform(0x4e1d_u64);
-        let fresh = || {
-            let mut s = BodyScratch::default();
-            s.bodies.clear();
-            s
-        };
-        let mut base = fresh();
+        let mut base = Bodies::default();
         let n = 400u32;
         for i in 0..n {
             // Most anywhere in the box (many inside the obstacles), some packed along the
@@ -903,19 +899,14 @@ mod tests {
             } else {
                 (3.0 * next(), 3.0 * next())
             };
-            let b = &mut base.bodies;
-            b.x.push(x);
-            b.y.push(y);
-            b.radius.push(r);
-            b.id.push((i * 7919) % n);
+            base.x.push(x);
+            base.y.push(y);
+            base.radius.push(r);
+            base.id.push((i * 7919) % n);
         }
         for iterations in 1..=5 {
             for listed in [true, false] {
-                let mut run = fresh();
-                run.bodies.x.clone_from(&base.bodies.x);
-                run.bodies.y.clone_from(&base.bodies.y);
-                run.bodies.radius.clone_from(&base.bodies.radius);
-                run.bodies.id.clone_from(&base.bodies.id);
+                let mut run = scratch_of(&base);
                 contact_rounds(
                     &model,
                     iterations,
@@ -942,6 +933,16 @@ mod tests {
                 assert!(pressed > 0, "{iterations} {listed}: none pressed");
             }
         }
+    }
+
+    /// A fresh scratch holding a copy of `bodies`.
+    fn scratch_of(bodies: &Bodies<f64>) -> BodyScratch<f64> {
+        let mut s = BodyScratch::default();
+        s.bodies.x.clone_from(&bodies.x);
+        s.bodies.y.clone_from(&bodies.y);
+        s.bodies.radius.clone_from(&bodies.radius);
+        s.bodies.id.clone_from(&bodies.id);
+        s
     }
 
     /// Runs the rounds with and without lists; checks that they give the same bits, and
@@ -1034,7 +1035,7 @@ mod tests {
         b.clear();
         let mut next = crate::testing::uniform(0x7e57_u64);
         let mut id = 0;
-        let mut add = |b: &mut super::super::index::Bodies<f64>, x: f64, y: f64| {
+        let mut add = |b: &mut Bodies<f64>, x: f64, y: f64| {
             b.x.push(x);
             b.y.push(y);
             b.radius.push(model.radius[0]);
@@ -1059,17 +1060,9 @@ mod tests {
             }
         }
         let n = base.bodies.x.len();
-        let copy = |s: &BodyScratch<f64>| {
-            let mut t = BodyScratch::default();
-            t.bodies.x.clone_from(&s.bodies.x);
-            t.bodies.y.clone_from(&s.bodies.y);
-            t.bodies.radius.clone_from(&s.bodies.radius);
-            t.bodies.id.clone_from(&s.bodies.id);
-            t
-        };
         for listed in [true, false] {
-            let mut skipping = copy(&base);
-            let mut every = copy(&base);
+            let mut skipping = scratch_of(&base.bodies);
+            let mut every = scratch_of(&base.bodies);
             every.skip_resting = false;
             let a = contact_rounds(&model, 8, listed, &mut skipping, false, SimdPath::detect());
             let c = contact_rounds(&model, 8, listed, &mut every, false, SimdPath::detect());

@@ -87,6 +87,24 @@ pub(crate) fn sense<F: Real, const S: usize>(
         (x[i], y[i], sin[i], cos[i]) = (pos[i].x, pos[i].y, trig[i].sin, trig[i].cos);
     }
     let mut readings = [[F::ZERO; LANES]; S];
+    // Every proximity sensor's ray, by sensor and lane: from `ray_o[k]` along `ray_d[k]`, of
+    // the sensor's length.
+    let mut ray_o = [[[F::ZERO; LANES]; 2]; S];
+    let mut ray_d = [[[F::ZERO; LANES]; 2]; S];
+    if cx.bodies.is_some() && kind.sight.is_some() {
+        for (k, sensor) in kind.sensors.iter().take(S).enumerate() {
+            let Some(ray) = sensor.proximity else {
+                continue;
+            };
+            for i in 0..LANES {
+                let (wx, wy) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
+                let ux = cos[i] * ray.cos - sin[i] * ray.sin;
+                let uy = sin[i] * ray.cos + cos[i] * ray.sin;
+                (ray_o[k][0][i], ray_o[k][1][i]) = (wx, wy);
+                (ray_d[k][0][i], ray_d[k][1][i]) = (ux * ray.range, uy * ray.range);
+            }
+        }
+    }
     // For each lane, the first body or obstacle along each of its proximity sensors' rays,
     // as a fraction of the ray (walls aside, 1 for none): `seen[i][k]` for sensor `k`. The
     // rays of one vehicle are the lanes here, so that every body and obstacle it may see is
@@ -111,11 +129,10 @@ pub(crate) fn sense<F: Real, const S: usize>(
                 let Some(ray) = sensor.proximity else {
                     continue;
                 };
-                let (wx, wy) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
-                let ux = cos[i] * ray.cos - sin[i] * ray.sin;
-                let uy = sin[i] * ray.cos + cos[i] * ray.sin;
-                (rays.o[0][k], rays.o[1][k]) = (wx, wy);
-                (rays.d[0][k], rays.d[1][k]) = (ux * ray.range, uy * ray.range);
+                for c in 0..2 {
+                    rays.o[c][k] = ray_o[k][c][i];
+                    rays.d[c][k] = ray_d[k][c][i];
+                }
                 rays.a[k] = ray.range * ray.range;
                 rays.live[k] = true;
             }
@@ -124,28 +141,25 @@ pub(crate) fn sense<F: Real, const S: usize>(
     }
     for (k, acc) in readings.iter_mut().enumerate() {
         let sensor = &kind.sensors[k];
-        let (mut wx, mut wy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
-        for i in 0..LANES {
-            (wx[i], wy[i]) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
-        }
-        if let Some(ray) = sensor.proximity {
-            // An infrared sensor: the first body or obstacle along its ray.
+        if sensor.proximity.is_some() {
+            // An infrared sensor: the first wall, body or obstacle along its ray.
             if let Some(view) = &cx.bodies {
-                let (mut ux, mut uy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
-                for i in 0..LANES {
-                    ux[i] = cos[i] * ray.cos - sin[i] * ray.sin;
-                    uy[i] = sin[i] * ray.cos + cos[i] * ray.sin;
-                }
                 let mut first = [F::ONE; LANES];
                 for i in 0..LANES {
                     first[i] = seen[i][k];
                 }
-                view.proximity(&first, live, [&wx, &wy], [&ux, &uy], ray.range, acc);
+                let [ox, oy] = &ray_o[k];
+                let [dx, dy] = &ray_d[k];
+                view.proximity(&first, live, [ox, oy], [dx, dy], acc);
             }
             for v in acc.iter_mut() {
                 *v = sensor.gain * *v;
             }
             continue;
+        }
+        let (mut wx, mut wy) = ([F::ZERO; LANES], [F::ZERO; LANES]);
+        for i in 0..LANES {
+            (wx[i], wy[i]) = body_to_world(x[i], y[i], sin[i], cos[i], sensor.x, sensor.y);
         }
         let shadows = cx.bodies.as_ref().filter(|v| v.model.occlusion);
         for term in cx.field.terms(sensor.modality) {
