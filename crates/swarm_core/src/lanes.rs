@@ -94,6 +94,8 @@ pub trait Real:
     /// noise generator, and the distances of the `Power` field); other inputs give
     /// unspecified values.
     fn ln(x: Self) -> Self;
+    /// The values as `f32`, where this is `f32` (for kernels written for it).
+    fn as_f32s(v: &[Self]) -> Option<&[f32]>;
 
     /// `(sin x, cos x)` by the lane algorithm, or the standard library outside `TRIG_LIMIT`.
     #[inline(always)]
@@ -118,7 +120,8 @@ macro_rules! real_impl {
         trig_limit = $limit:expr,
         sin_poly = [$($s:expr),*],
         cos_poly = [$($c:expr),*],
-        ln_poly = [$($l:expr),*]
+        ln_poly = [$($l:expr),*],
+        as_f32s = ($v:ident => $as_f32s:expr)
     ) => {
         impl Real for $f {
             const ZERO: Self = 0.0;
@@ -224,6 +227,11 @@ macro_rules! real_impl {
             }
 
             #[inline(always)]
+            fn as_f32s($v: &[Self]) -> Option<&[f32]> {
+                $as_f32s
+            }
+
+            #[inline(always)]
             fn ln(x: Self) -> Self {
                 // x = 2^k m with m in [1, 2), then m halved (and k raised) when m > sqrt 2, so
                 // that m lies in [sqrt(1/2), sqrt 2] and f = m - 1 is exact (Sterbenz).
@@ -316,7 +324,11 @@ real_impl!(
         1.0 / 7.0,
         1.0 / 5.0,
         1.0 / 3.0
-    ]
+    ],
+    as_f32s = (v => {
+        let _ = v;
+        None
+    })
 );
 
 real_impl!(
@@ -348,7 +360,8 @@ real_impl!(
     // -1/10!, 1/8!, -1/6!, 1/4! (highest first).
     cos_poly = [-1.0 / 3_628_800.0, 1.0 / 40_320.0, -1.0 / 720.0, 1.0 / 24.0],
     // 1/11, ..., 1/3 (highest first).
-    ln_poly = [1.0 / 11.0, 1.0 / 9.0, 1.0 / 7.0, 1.0 / 5.0, 1.0 / 3.0]
+    ln_poly = [1.0 / 11.0, 1.0 / 9.0, 1.0 / 7.0, 1.0 / 5.0, 1.0 / 3.0],
+    as_f32s = (v => Some(v))
 );
 
 /// `v[i] = exp(v[i])` for every lane.

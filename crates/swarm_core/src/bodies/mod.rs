@@ -40,6 +40,8 @@
 //! [`ContactCounts`] counts the pairs in contact when the rounds begin and the vehicles the
 //! first hold moves.
 
+#[cfg(target_arch = "x86_64")]
+mod avx2;
 mod index;
 mod overlap;
 mod rounds;

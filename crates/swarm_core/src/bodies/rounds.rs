@@ -21,7 +21,9 @@
 //! no contact, which changes no bit. So the same terms go to the same sums in the same order
 //! whichever is used, at any SIMD width: the choice changes no bit. The partial sums keep
 //! eight independent chains of additions per body, where one sum in candidate order made
-//! every addition wait for the last.
+//! every addition wait for the last. In `f32` on the AVX2 and AVX-512 paths, a query's terms
+//! come from the kernel of [`super::avx2`], written with intrinsics, which gives the same
+//! bits and hands back to the portable kernel any body with a candidate on its centre.
 //!
 //! The first round after a build computes every body, each from the list entries it has
 //! just built (a body's push takes only the entries that touch it: the others would add
@@ -38,6 +40,8 @@
 //! decides the rebuilds) is recounted over the part only when the body that was farthest
 //! moves. So the work of a later round follows the bodies it wakes, not the crowd.
 
+#[cfg(target_arch = "x86_64")]
+use super::avx2::{self, Avx2};
 use super::index::{IndexWorld, NeighbourIndex, image_offset};
 use super::{BodyModel, BodyScratch, fill};
 use crate::lanes::{Real, SimdPath, dispatch};
@@ -328,6 +332,51 @@ impl<F: Real> Push<F> {
     }
 }
 
+/// The push on the body in sorted place `i` at `p` of every other body within `reach` of
+/// it in the index, centred at `x` and `y`, by the AVX2 kernel ([`avx2`]), and how many
+/// bodies the query examined; `None` where the bodies are not `f32` or the kernel leaves the
+/// body to the portable one. The same bits as [`Push::add_run`] over the same runs.
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn query_avx2<F: Real>(
+    kernel: Avx2,
+    index: &NeighbourIndex<F>,
+    image: Option<([F; 2], [F; 2])>,
+    (x, y, radii): (&[F], &[F], &[F]),
+    i: usize,
+    p: [F; 2],
+    reach: F,
+) -> Option<(Push<F>, u64)> {
+    let (xs, ys, rs) = (F::as_f32s(x)?, F::as_f32s(y)?, F::as_f32s(radii)?);
+    // Exact: `F` is `f32` here.
+    let narrow = |v: F| v.to_f64() as f32;
+    let query = avx2::Query {
+        x: xs,
+        y: ys,
+        radius: rs,
+        p: p.map(narrow),
+        r: rs[i],
+        slot: i,
+        image: image.map(|(size, half)| (size.map(narrow), half.map(narrow))),
+    };
+    let mut sums = avx2::Sums::default();
+    let (mut done, mut seen) = (true, 0);
+    index.for_each_range(p, reach, |lo, hi| {
+        done = done && kernel.add_run(&mut sums, &query, lo, hi);
+        seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+    });
+    let widen = |v: [f32; SUM_LANES]| v.map(|v| F::from_f64(f64::from(v)));
+    done.then(|| {
+        let push = Push {
+            sx: widen(sums.sx),
+            sy: widen(sums.sy),
+            near: sums.near,
+            later: sums.later,
+        };
+        (push, seen)
+    })
+}
+
 /// `W` values of `v` from place `a`.
 #[inline(always)]
 fn cut<const W: usize, T: Copy>(v: &[T], a: usize) -> [T; W] {
@@ -422,6 +471,8 @@ pub(super) fn contact_rounds<F: Real>(
         touching: 0,
     };
     let holds = model.holds();
+    #[cfg(target_arch = "x86_64")]
+    let kernel = Avx2::on(simd);
     // The farthest any body has moved since the index was built.
     let mut drift = F::ZERO;
     let mut fresh = true;
@@ -557,22 +608,34 @@ pub(super) fn contact_rounds<F: Real>(
                         sums.seen += mine.len() as u64;
                     } else {
                         let image = index.image_for(p, ri + reach);
-                        // Inlined, so that it is compiled for the dispatched width.
-                        index.for_each_range(
-                            p,
-                            ri + reach,
-                            #[inline(always)]
-                            |lo, hi| {
-                                // The sums in registers for the run; the closure's captures
-                                // are not.
-                                let mut run = push;
-                                run.add_run(image, x, y, radii, ids, i, p, lo..hi);
-                                push = run;
-                                // Every other body of the run (a body that has left its cell
-                                // may not be in any run of its own query).
-                                sums.seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
-                            },
-                        );
+                        #[cfg(target_arch = "x86_64")]
+                        let fast = kernel.and_then(|kernel| {
+                            query_avx2(kernel, index, image, (x, y, radii), i, p, ri + reach)
+                        });
+                        #[cfg(not(target_arch = "x86_64"))]
+                        let fast = None;
+                        if let Some((pushed, seen)) = fast {
+                            push = pushed;
+                            sums.seen += seen;
+                        } else {
+                            // Inlined, so that it is compiled for the dispatched width.
+                            index.for_each_range(
+                                p,
+                                ri + reach,
+                                #[inline(always)]
+                                |lo, hi| {
+                                    // The sums in registers for the run; the closure's
+                                    // captures are not.
+                                    let mut run = push;
+                                    run.add_run(image, x, y, radii, ids, i, p, lo..hi);
+                                    push = run;
+                                    // Every other body of the run (a body that has left its
+                                    // cell may not be in any run of its own query).
+                                    sums.seen +=
+                                        (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                                },
+                            );
+                        }
                     }
                     settle(k, p, &push);
                 }
@@ -978,6 +1041,88 @@ mod tests {
             assert_eq!((c.pairs, c.touching), (b.pairs, b.touching));
         }
         listed
+    }
+
+    /// The AVX2 kernel gives the portable kernel's sums, lane by lane and bit for bit, for
+    /// every body of a crowd of mixed radii in a box and on a torus longer than it is high
+    /// (where many queries need minimum images), at the contact reach and farther, the last
+    /// chunk of the columns included; it leaves to the portable kernel exactly the bodies
+    /// with a candidate centred on their own centre or at a NaN distance.
+    #[test]
+    #[cfg(target_arch = "x86_64")]
+    fn the_avx2_kernel_gives_the_portable_kernels_bits() {
+        let Some(kernel) = SimdPath::supported().into_iter().find_map(Avx2::on) else {
+            // A CPU without AVX2 has nothing to compare.
+            return;
+        };
+        let mut next = crate::testing::uniform(0xa5a5_u64);
+        let n = 4_000 + 5;
+        let mut b = Bodies::<f32>::default();
+        for i in 0..n as u32 {
+            let (x, y) = if i % 100 == 1 {
+                // On top of the body before it.
+                (b.x[i as usize - 1], b.y[i as usize - 1])
+            } else if i == 2 {
+                // An overflowed centre: at a NaN distance from every body.
+                (f32::NAN, 1.0)
+            } else {
+                (3.0 * next() as f32, 2.5 * next() as f32)
+            };
+            b.x.push(x);
+            b.y.push(y);
+            b.radius.push(0.03 + 0.04 * next() as f32);
+            b.id.push((i * 7919) % n as u32);
+        }
+        for torus in [false, true] {
+            let world = IndexWorld {
+                min: [0.0, 0.0],
+                size: [3.0, 2.5],
+                torus,
+                cell: 0.0,
+            };
+            let mut index = NeighbourIndex::<f32>::default();
+            index.build(&b, world, false);
+            let (x, y) = index.centres();
+            let (radii, ids) = index.radii_ids();
+            let (mut fast, mut imaged, mut left) = (0, 0, 0);
+            for extra in [0.0, 0.05] {
+                for i in 0..n {
+                    let p = index.position(i);
+                    let reach = radii[i] + index.max_radius() + extra;
+                    let image = index.image_for(p, reach);
+                    let mut want = Push::<f32>::new();
+                    let mut seen = 0;
+                    let mut on_top = false;
+                    index.for_each_range(p, reach, |lo, hi| {
+                        want.add_run(image, x, y, radii, ids, i, p, lo..hi);
+                        seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                        on_top |= (lo..hi).any(|j| {
+                            let d = [x[j] - p[0], y[j] - p[1]];
+                            j != i && (d == [0.0, 0.0] || d[0].is_nan() || d[1].is_nan())
+                        });
+                    });
+                    let got = query_avx2(kernel, &index, image, (x, y, radii), i, p, reach);
+                    let Some((got, got_seen)) = got else {
+                        left += 1;
+                        assert!(on_top, "body {i} left to the portable kernel");
+                        continue;
+                    };
+                    assert!(!on_top, "body {i} has a candidate on top of it");
+                    fast += 1;
+                    imaged += usize::from(image.is_some());
+                    let bits = |v: [f32; SUM_LANES]| v.map(f32::to_bits);
+                    assert_eq!(bits(got.sx), bits(want.sx), "{torus} {extra} body {i}");
+                    assert_eq!(bits(got.sy), bits(want.sy), "{torus} {extra} body {i}");
+                    assert_eq!(got.near, want.near, "{torus} {extra} body {i}");
+                    assert_eq!(got.later, want.later, "{torus} {extra} body {i}");
+                    assert_eq!(got_seen, seen);
+                }
+            }
+            // Every body but those with a body on top, and those near the NaN centre.
+            assert!(left > 2 * 2 * (n / 100), "{left}");
+            assert_eq!(fast + left, 2 * n);
+            assert_eq!(imaged > 0, torus, "{imaged}");
+        }
     }
 
     /// Two centres exactly on top of each other part along x, the lower id to −x, each by
