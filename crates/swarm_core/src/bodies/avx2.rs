@@ -38,13 +38,14 @@ impl Avx2 {
         (wide && std::arch::is_x86_feature_detected!("avx2")).then_some(Avx2(()))
     }
 
-    /// Adds the terms of the run of sorted places `lo..hi` of `q`'s columns on `q`'s body to
-    /// `sums`; `false` where a lane of the run holds a pair with coincident centres or at a
-    /// NaN distance, or where places do not fit in `i32`; `sums` are then unspecified.
+    /// Adds the terms of the runs of sorted places `lo..hi` of `q`'s columns, in order, on
+    /// `q`'s body to `sums`; `false` where a lane of a run holds a pair with coincident
+    /// centres or at a NaN distance, or where places do not fit in `i32`; `sums` are then
+    /// unspecified.
     #[inline]
-    pub(super) fn add_run(self, sums: &mut Sums, q: &Query<'_>, lo: usize, hi: usize) -> bool {
+    pub(super) fn add_runs(self, sums: &mut Sums, q: &Query<'_>, runs: &[(u32, u32)]) -> bool {
         // SAFETY: an `Avx2` is made only where the CPU reports AVX2 (`Avx2::on`).
-        unsafe { add_run(sums, q, lo, hi) }
+        unsafe { add_runs(sums, q, runs) }
     }
 }
 
@@ -73,7 +74,8 @@ pub(super) struct Query<'a> {
 }
 
 /// Eight values of `v` from place `a`.
-#[inline(always)]
+#[target_feature(enable = "avx2")]
+#[inline]
 fn load(v: &[f32], a: usize) -> __m256 {
     let chunk: &[f32; 8] = v[a..a + 8].try_into().expect("eight places");
     // SAFETY: `chunk` is eight readable `f32`; the load needs no alignment.
@@ -82,7 +84,8 @@ fn load(v: &[f32], a: usize) -> __m256 {
 
 /// Eight values of `v` from place `a`; where `masked` (as the last chunk of the columns
 /// always is), those past the end are zeros, outside the run.
-#[inline(always)]
+#[target_feature(enable = "avx2")]
+#[inline]
 fn column(v: &[f32], a: usize, masked: bool) -> __m256 {
     if masked && a + 8 > v.len() {
         let mut padded = [0.0; 8];
@@ -93,15 +96,28 @@ fn column(v: &[f32], a: usize, masked: bool) -> __m256 {
     }
 }
 
+/// `bounds::near_image` of each lane of `d`, the period being `size` and its half `high`
+/// (`low` = −`high`): `(d − (d > high ? size : 0)) + (d < low ? size : −0)`.
 #[target_feature(enable = "avx2")]
-fn add_run(sums: &mut Sums, q: &Query<'_>, lo: usize, hi: usize) -> bool {
+#[inline]
+fn near_image(d: __m256, size: __m256, high: __m256, low: __m256) -> __m256 {
+    let down = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(d, high), size);
+    let up = _mm256_blendv_ps(
+        _mm256_set1_ps(-0.0),
+        size,
+        _mm256_cmp_ps::<_CMP_LT_OQ>(d, low),
+    );
+    _mm256_add_ps(_mm256_sub_ps(d, down), up)
+}
+
+#[target_feature(enable = "avx2")]
+fn add_runs(sums: &mut Sums, q: &Query<'_>, runs: &[(u32, u32)]) -> bool {
     const L: usize = 8;
     let n = q.x.len();
-    let end = hi.div_ceil(L) * L;
-    if lo >= hi {
-        return true;
-    }
-    if end > i32::MAX as usize || q.y.len() != n || q.radius.len() != n {
+    // Places, and the end of the last chunk, in `i32`.
+    let fits =
+        |&(lo, hi): &(u32, u32)| lo <= hi && (hi as usize).div_ceil(L) <= i32::MAX as usize / L;
+    if !runs.iter().all(fits) || q.y.len() != n || q.radius.len() != n || q.slot >= n {
         return false;
     }
     let vec = |v: [f32; 8]| load(&v, 0);
@@ -125,27 +141,17 @@ fn add_run(sums: &mut Sums, q: &Query<'_>, lo: usize, hi: usize) -> bool {
         (s, h, h.map(|v| _mm256_xor_ps(v, sign)))
     });
     let iota = _mm256_setr_epi32(0, 1, 2, 3, 4, 5, 6, 7);
-    let (vlo, vhi, vslot) = (
-        _mm256_set1_epi32(lo as i32),
-        _mm256_set1_epi32(hi as i32),
-        _mm256_set1_epi32(q.slot.min(i32::MAX as usize) as i32),
-    );
+    let vslot = _mm256_set1_epi32(q.slot as i32);
     // Lanes touching with coincident centres or at a NaN distance.
     let mut odd = zero;
-    // One chunk from sorted place `a` (a multiple of eight): `MASK` for a chunk that reaches
-    // outside the run or may hold the body, else `LATER` for one wholly after the body.
-    let mut chunk = |a: usize, mask: bool, later: bool| {
+    // One chunk from sorted place `a` (a multiple of eight): `mask` for a chunk that reaches
+    // outside the run or may hold the body, else `later` for one wholly after the body.
+    let mut chunk = |a: usize, mask: bool, later: bool, vlo: __m256i, vhi: __m256i| {
         let mut dx = _mm256_sub_ps(column(q.x, a, mask), px);
         let mut dy = _mm256_sub_ps(column(q.y, a, mask), py);
         if let Some((size, high, low)) = image {
-            // `bounds::near_image`: (d − (d > h ? size : 0)) + (d < −h ? size : −0).
-            let wrap = |d: __m256, k: usize| {
-                let down = _mm256_and_ps(_mm256_cmp_ps::<_CMP_GT_OQ>(d, high[k]), size[k]);
-                let up = _mm256_blendv_ps(sign, size[k], _mm256_cmp_ps::<_CMP_LT_OQ>(d, low[k]));
-                _mm256_add_ps(_mm256_sub_ps(d, down), up)
-            };
-            dx = wrap(dx, 0);
-            dy = wrap(dy, 1);
+            dx = near_image(dx, size[0], high[0], low[0]);
+            dy = near_image(dy, size[1], high[1], low[1]);
         }
         let rr = _mm256_add_ps(pr, column(q.radius, a, mask));
         let d2 = _mm256_add_ps(_mm256_mul_ps(dx, dx), _mm256_mul_ps(dy, dy));
@@ -175,23 +181,26 @@ fn add_run(sums: &mut Sums, q: &Query<'_>, lo: usize, hi: usize) -> bool {
             later_n = _mm256_sub_epi32(later_n, near);
         }
     };
-    // Chunks before `inner` reach below the run, those from `outer` above it; the chunk of
-    // the body's own place is masked too.
-    let inner = lo.div_ceil(L) * L;
-    let outer = hi / L * L;
     let own = q.slot / L * L;
-    let mut a = lo - lo % L;
-    while a < end {
-        if a < inner || a >= outer || a == own {
-            chunk(a, true, false);
-            a += L;
-            continue;
-        }
-        let stop = if own > a && own < outer { own } else { outer };
-        let later = a > own;
-        while a < stop {
-            chunk(a, false, later);
-            a += L;
+    for &(lo, hi) in runs {
+        let (lo, hi) = (lo as usize, hi as usize);
+        let (vlo, vhi) = (_mm256_set1_epi32(lo as i32), _mm256_set1_epi32(hi as i32));
+        // Chunks before `inner` reach below the run, those from `outer` above it; the chunk
+        // of the body's own place is masked too.
+        let (inner, outer, end) = (lo.div_ceil(L) * L, hi / L * L, hi.div_ceil(L) * L);
+        let mut a = lo - lo % L;
+        while a < end {
+            if a < inner || a >= outer || a == own {
+                chunk(a, true, false, vlo, vhi);
+                a += L;
+                continue;
+            }
+            let stop = if own > a && own < outer { own } else { outer };
+            let later = a > own;
+            while a < stop {
+                chunk(a, false, later, vlo, vhi);
+                a += L;
+            }
         }
     }
     let store = |v: __m256| {

@@ -359,12 +359,24 @@ fn query_avx2<F: Real>(
         slot: i,
         image: image.map(|(size, half)| (size.map(narrow), half.map(narrow))),
     };
+    // A query's runs, a row of cells each (two where a row wraps), for one call of the
+    // kernel, which keeps the sums in registers across them.
+    const RUNS: usize = 16;
+    let mut runs = [(0u32, 0u32); RUNS];
+    let (mut count, mut seen) = (0, 0);
     let mut sums = avx2::Sums::default();
-    let (mut done, mut seen) = (true, 0);
+    let mut done = true;
     index.for_each_range(p, reach, |lo, hi| {
-        done = done && kernel.add_run(&mut sums, &query, lo, hi);
+        if count == RUNS {
+            done = done && kernel.add_runs(&mut sums, &query, &runs);
+            count = 0;
+        }
+        // Sorted places fit in u32 (the index numbers bodies so).
+        runs[count] = (lo as u32, hi as u32);
+        count += 1;
         seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
     });
+    done = done && kernel.add_runs(&mut sums, &query, &runs[..count]);
     let widen = |v: [f32; SUM_LANES]| v.map(|v| F::from_f64(f64::from(v)));
     done.then(|| {
         let push = Push {
@@ -1045,9 +1057,10 @@ mod tests {
 
     /// The AVX2 kernel gives the portable kernel's sums, lane by lane and bit for bit, for
     /// every body of a crowd of mixed radii in a box and on a torus longer than it is high
-    /// (where many queries need minimum images), at the contact reach and farther, the last
-    /// chunk of the columns included; it leaves to the portable kernel exactly the bodies
-    /// with a candidate centred on their own centre or at a NaN distance.
+    /// (where many queries need minimum images), at the contact reach and farther (for every
+    /// 37th body, as far as more rows than one call takes), the last chunk of the columns
+    /// included; it leaves to the portable kernel exactly the bodies with a candidate
+    /// centred on their own centre or at a NaN distance.
     #[test]
     #[cfg(target_arch = "x86_64")]
     fn the_avx2_kernel_gives_the_portable_kernels_bits() {
@@ -1084,16 +1097,18 @@ mod tests {
             index.build(&b, world, false);
             let (x, y) = index.centres();
             let (radii, ids) = index.radii_ids();
-            let (mut fast, mut imaged, mut left) = (0, 0, 0);
-            for extra in [0.0, 0.05] {
-                for i in 0..n {
+            let (mut fast, mut imaged, mut left, mut many) = (0, 0, 0, 0);
+            // The widest reach spans more rows than the kernel takes in one call.
+            for extra in [0.0, 0.05, 1.2] {
+                for i in (0..n).step_by(if extra > 1.0 { 37 } else { 1 }) {
                     let p = index.position(i);
                     let reach = radii[i] + index.max_radius() + extra;
                     let image = index.image_for(p, reach);
                     let mut want = Push::<f32>::new();
                     let mut seen = 0;
-                    let mut on_top = false;
+                    let (mut on_top, mut runs) = (false, 0);
                     index.for_each_range(p, reach, |lo, hi| {
+                        runs += 1;
                         want.add_run(image, x, y, radii, ids, i, p, lo..hi);
                         seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
                         on_top |= (lo..hi).any(|j| {
@@ -1110,6 +1125,7 @@ mod tests {
                     assert!(!on_top, "body {i} has a candidate on top of it");
                     fast += 1;
                     imaged += usize::from(image.is_some());
+                    many += usize::from(runs > 16);
                     let bits = |v: [f32; SUM_LANES]| v.map(f32::to_bits);
                     assert_eq!(bits(got.sx), bits(want.sx), "{torus} {extra} body {i}");
                     assert_eq!(bits(got.sy), bits(want.sy), "{torus} {extra} body {i}");
@@ -1120,7 +1136,8 @@ mod tests {
             }
             // Every body but those with a body on top, and those near the NaN centre.
             assert!(left > 2 * 2 * (n / 100), "{left}");
-            assert_eq!(fast + left, 2 * n);
+            assert_eq!(fast + left, 2 * n + n.div_ceil(37));
+            assert!(many > 0, "{many}");
             assert_eq!(imaged > 0, torus, "{imaged}");
         }
     }
