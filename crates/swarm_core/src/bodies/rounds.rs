@@ -374,7 +374,7 @@ fn query_avx2<F: Real>(
         // Sorted places fit in u32 (the index numbers bodies so).
         runs[count] = (lo as u32, hi as u32);
         count += 1;
-        seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+        seen += others_in(lo, hi, i);
     });
     done = done && kernel.add_runs(&mut sums, &query, &runs[..count]);
     let widen = |v: [f32; SUM_LANES]| v.map(|v| F::from_f64(f64::from(v)));
@@ -387,6 +387,13 @@ fn query_avx2<F: Real>(
         };
         (push, seen)
     })
+}
+
+/// The bodies of the run of sorted places `lo..hi` other than the one in place `i`: those a
+/// query of that body examines in the run.
+#[inline(always)]
+fn others_in(lo: usize, hi: usize, i: usize) -> u64 {
+    (hi - lo) as u64 - u64::from((lo..hi).contains(&i))
 }
 
 /// `W` values of `v` from place `a`.
@@ -643,8 +650,7 @@ pub(super) fn contact_rounds<F: Real>(
                                     push = run;
                                     // Every other body of the run (a body that has left its
                                     // cell may not be in any run of its own query).
-                                    sums.seen +=
-                                        (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                                    sums.seen += others_in(lo, hi, i);
                                 },
                             );
                         }
@@ -808,7 +814,7 @@ fn build_part<F: Real>(
             ri + reach,
             #[inline(always)]
             |lo, hi| {
-                seen += (hi - lo) as u64 - u64::from((lo..hi).contains(&i));
+                seen += others_in(lo, hi, i);
                 for (k, &rj) in radii[lo..hi].iter().enumerate() {
                     let j = lo + k;
                     let (dx, dy) = image_offset(x[j] - p[0], y[j] - p[1], image);
